@@ -1,0 +1,113 @@
+"""The ``ContrastMap`` product: post-AO raw contrast vs separation and guide-star magnitude.
+
+It is what the yield stage reads (paper section 4.2 -> 4.3): azimuthally averaged
+normalised intensity (normalised to the peak of the unocculted PSF, paper section 2.3)
+as a function of separation and of the AO guide-star V magnitude, together with the
+static part |E0|^2 (the perfectly stable telescope) and the off-axis PSF core throughput
+and core area that an AYO-style exposure-time calculation needs.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError, check_finite, check_shape
+
+__all__ = ["ContrastMap"]
+
+
+@dataclass(frozen=True)
+class ContrastMap:
+    """Raw contrast C(magnitude, separation) of one AO scenario.
+
+    Attributes
+    ----------
+    separation_lod : (n_sep,) float64
+        Separations in lambda/D at ``wavelength_m`` for diameter ``diameter_m``, increasing.
+    magnitudes : (n_mag,) float64
+        Guide-star V magnitudes, increasing (brightest first).
+    raw_contrast : (n_mag, n_sep) float64
+        Total normalised intensity (static + dynamic), azimuthal mean at each separation.
+    static_contrast : (n_sep,) float64
+        |E0|^2 azimuthal mean: the perfectly stable telescope.
+    core_throughput : (n_sep,) float64
+        Fraction of an off-axis source's energy (entering the telescope) inside the
+        photometric core aperture at the detector.
+    core_area_lod2 : (n_sep,) float64
+        Solid angle of that core aperture [(lambda/D)^2].
+    wavelength_m : float
+    diameter_m : float
+    label : str
+    metadata : dict
+    """
+
+    separation_lod: np.ndarray
+    magnitudes: np.ndarray
+    raw_contrast: np.ndarray
+    static_contrast: np.ndarray
+    core_throughput: np.ndarray
+    core_area_lod2: np.ndarray
+    wavelength_m: float = 550e-9
+    diameter_m: float = 15.0
+    label: str = ""
+    metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        sep = check_shape("separation_lod", check_finite("separation_lod",
+                                                         self.separation_lod), ndim=1)
+        mag = check_shape("magnitudes", check_finite("magnitudes", self.magnitudes), ndim=1)
+        if np.any(np.diff(sep) <= 0):
+            raise InputError("separation_lod must be strictly increasing")
+        if mag.size > 1 and np.any(np.diff(mag) <= 0):
+            raise InputError("magnitudes must be strictly increasing")
+        check_shape("raw_contrast", check_finite("raw_contrast", self.raw_contrast),
+                    shape=(mag.size, sep.size))
+        for name in ("static_contrast", "core_throughput", "core_area_lod2"):
+            check_shape(name, check_finite(name, getattr(self, name)), shape=(sep.size,))
+        if np.any(np.asarray(self.raw_contrast) <= 0):
+            raise InputError("raw_contrast must be > 0 everywhere (log interpolation)")
+
+    @property
+    def dynamic_contrast(self) -> np.ndarray:
+        """Raw minus static contrast (the AO residual's contribution), (n_mag, n_sep)."""
+        return self.raw_contrast - self.static_contrast[None, :]
+
+    @property
+    def separation_arcsec(self) -> np.ndarray:
+        return self.separation_lod * self.wavelength_m / self.diameter_m * 206264.80624709636
+
+    def contrast_at(self, magnitude, separation_lod) -> np.ndarray:
+        """Raw contrast at (magnitude, separation), broadcasting both arguments.
+
+        Interpolation is linear in log-contrast along magnitude (monotone between grid
+        nodes) and along separation. A magnitude or separation outside the grid is an
+        error, not an extrapolation.
+        """
+        mag = np.asarray(magnitude, dtype=float)
+        sep = np.asarray(separation_lod, dtype=float)
+        m0, m1 = self.magnitudes[0], self.magnitudes[-1]
+        if np.any(mag < m0 - 1e-9) or np.any(mag > m1 + 1e-9):
+            raise InputError(f"guide-star magnitude outside the map's grid [{m0:g}, {m1:g}]: "
+                             f"got min {mag.min():g}, max {mag.max():g}")
+        s0, s1 = self.separation_lod[0], self.separation_lod[-1]
+        if np.any(sep < s0 - 1e-9) or np.any(sep > s1 + 1e-9):
+            raise InputError(f"separation outside the map's grid [{s0:g}, {s1:g}] lambda/D")
+        logc = np.log(self.raw_contrast)
+        mag, sep = np.broadcast_arrays(mag, sep)
+        if self.magnitudes.size == 1:
+            im0 = np.zeros(mag.shape, dtype=int)
+            im1 = im0
+            wm = np.zeros(mag.shape)
+        else:
+            im1 = np.clip(np.searchsorted(self.magnitudes, mag), 1, self.magnitudes.size - 1)
+            im0 = im1 - 1
+            wm = (mag - self.magnitudes[im0]) / (self.magnitudes[im1] - self.magnitudes[im0])
+        is1 = np.clip(np.searchsorted(self.separation_lod, sep), 1,
+                      self.separation_lod.size - 1)
+        is0 = is1 - 1
+        ws = (sep - self.separation_lod[is0]) / (self.separation_lod[is1]
+                                                 - self.separation_lod[is0])
+        out = ((1 - wm) * (1 - ws) * logc[im0, is0] + (1 - wm) * ws * logc[im0, is1]
+               + wm * (1 - ws) * logc[im1, is0] + wm * ws * logc[im1, is1])
+        return np.exp(out)

@@ -1,0 +1,190 @@
+"""Physical constants and every default of the package, each with its source.
+
+This is the one place where numbers live. Sections follow the data flow; the parameter
+groups are frozen dataclasses so that a configuration is an immutable value that can be
+hashed into cache keys (see :mod:`yieldao.config` for TOML loading and overrides).
+
+Sources
+-------
+[P22]  Potier et al. 2022, "Adaptive optics performance of a simulated coronagraph
+       instrument on a large, segmented space telescope in steady state" (the reference
+       paper): Table 1 (label ``table:modeParams``), Table 2 (``table:TelescopeParameters``)
+       and the text of sections 2-4.
+[L19]  LUVOIR final report (2019): LUVOIR-A aperture (120 segments, 1.2225 m flat to flat,
+       6 mm gaps, 15 m circumscribed, 13.5 m inscribed).
+[S14]  Stark et al. 2014, ApJ 795, 122 (AYO); [S15] Stark et al. 2015, ApJ 808, 149;
+[S19]  Stark et al. 2019, JATIS 5, 024009 (exoEarth yield assumptions).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+# --------------------------------------------------------------------------- constants
+SPEED_OF_LIGHT_M_S = 299_792_458.0
+PLANCK_J_S = 6.626_070_15e-34
+AU_M = 1.495_978_707e11
+PARSEC_M = 3.085_677_581_491_367e16
+EARTH_RADIUS_M = 6.371e6
+SOLAR_RADIUS_M = 6.957e8
+ARCSEC_PER_RAD = 206_264.806_247_096_36
+MAS_PER_RAD = ARCSEC_PER_RAD * 1e3
+SECONDS_PER_YEAR = 365.25 * 86400.0
+SECONDS_PER_DAY = 86400.0
+
+PM = 1e-12  # metres per picometre
+NM = 1e-9   # metres per nanometre
+
+# --------------------------------------------------------------------------- Table 1
+#: Paper Table 1 [P22]: (series, mode, RMS OPD [pm], % of variance, RMS |dE|^2 in the dark
+#: hole at the central wavelength for 10 pm RMS of the mode, x 1e10). Copied from the
+#: paper so that users do not need the reference folder.
+TABLE1 = (
+    ("A", 1, 2.0, 39.8, 0.1), ("A", 2, 1.4, 18.9, 0.2), ("A", 3, 0.9, 7.9, 0.1),
+    ("A", 4, 0.9, 7.1, 0.2), ("A", 5, 0.8, 6.7, 0.3), ("A", 6, 0.6, 3.0, 0.2),
+    ("A", 7, 0.5, 2.8, 0.9), ("A", 8, 0.4, 1.9, 0.3), ("A", 9, 0.4, 1.7, 0.4),
+    ("A", 10, 0.4, 1.4, 0.2),
+    ("B", 1, 6.3, 41.0, 1.0), ("B", 2, 5.1, 26.1, 0.0), ("B", 3, 2.9, 8.9, 0.9),
+    ("B", 4, 2.7, 7.6, 0.1), ("B", 5, 2.2, 4.8, 0.1), ("B", 6, 1.9, 3.5, 0.1),
+    ("B", 7, 1.5, 2.4, 0.2), ("B", 8, 1.3, 1.8, 0.3), ("B", 9, 0.9, 0.9, 0.2),
+    ("B", 10, 0.7, 0.5, 0.2),
+    ("C", 1, 73.7, 41.9, 0.2), ("C", 2, 59.2, 27.0, 0.9), ("C", 3, 29.4, 6.7, 0.7),
+    ("C", 4, 28.9, 6.4, 0.4), ("C", 5, 25.2, 4.9, 0.1), ("C", 6, 21.2, 3.5, 0.1),
+    ("C", 7, 18.7, 2.7, 0.2), ("C", 8, 16.7, 2.1, 0.2), ("C", 9, 12.4, 1.2, 0.2),
+    ("C", 10, 10.3, 0.8, 0.2),
+)
+
+#: Total RMS OPD of each series [pm] ([P22] section 2.1 and 4.4).
+SERIES_TOTAL_RMS_PM = {"A": 3.2, "B": 9.9, "C": 114.0, "random": 110.0}
+
+#: Number of PCA modes controlled by the AO loop per series ([P22] sections 2.2, 4.4, app. C).
+CONTROLLED_MODES = {"A": 10, "B": 8, "C": 20, "random": 40}
+
+SERIES_NAMES = ("A", "B", "C", "random")
+
+
+def table1_rows(series: str):
+    """Rows of :data:`TABLE1` for one series, as (mode, opd_pm, var_pct, dE2_1e10)."""
+    return [row[1:] for row in TABLE1 if row[0] == series]
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class TelescopeParams:
+    """LUVOIR-A telescope [L19] and the photometric assumptions of [P22] Table 2."""
+
+    circumscribed_diameter_m: float = 15.0
+    inscribed_diameter_m: float = 13.5
+    #: Diameter used for WFS photometry in [P22] Table 2 (between inscribed and circumscribed).
+    photometric_diameter_m: float = 14.0
+    segment_flat_to_flat_m: float = 1.2225
+    segment_gap_m: float = 0.006
+    segment_rings: int = 6
+    n_segments: int = 120
+    #: Optical transmission from the primary to the WFS, QE included [P22] Table 2.
+    throughput_to_wfs: float = 0.3
+
+
+@dataclass(frozen=True)
+class WFSParams:
+    """Zernike wavefront sensor and its detector ([P22] Table 2, app. WFSphotonnoise)."""
+
+    central_wavelength_m: float = 545e-9
+    bandwidth_fraction: float = 0.20
+    read_noise_e: float = 1.0
+    #: Photon flux of a V = 0 (Vega) star [ph m^-2 s^-1 nm^-1] [P22] Table 2.
+    vega_photon_flux_ph_m2_s_nm: float = 1.0e8
+    pixels_across_pupil: int = 64
+    pixels_sweep: tuple = (8, 16, 32, 64, 128)
+    #: ZWFS sensitivity in Guyon's (2005) convention sigma_phi = beta / sqrt(N_ph);
+    #: rounded to 1 in [P22] section 3.1.
+    beta: float = 1.0
+    #: Diameter of the Zernike dot in lambda/D (the classical choice ~1.06 lambda/D).
+    zernike_dot_diameter_lod: float = 1.06
+    zernike_phase_shift_rad: float = 1.5707963267948966
+
+
+@dataclass(frozen=True)
+class LoopParams:
+    """AO temporal model ([P22] section 3 and app. AO_loop_TF)."""
+
+    rates_hz: tuple = (100.0, 1000.0)
+    pure_delay_frames: float = 1.0
+    predictive_p: int = 2
+    predictive_q: int = 2
+    magnitude_min: float = -4.0
+    magnitude_max: float = 11.0
+    magnitude_step: float = 0.5
+    #: Minimum stability margins for any controller the optimisers return.
+    min_gain_margin: float = 2.5
+    min_phase_margin_deg: float = 45.0
+    #: Treatment of the input PSD above the data's Nyquist frequency: "zero" or "powerlaw".
+    psd_extrapolation: str = "powerlaw"
+
+
+@dataclass(frozen=True)
+class CoronagraphParams:
+    """LUVOIR-A narrow-field APLC ([P22] section 2.3, Table 2)."""
+
+    band_center_m: float = 550e-9
+    bandwidth_fraction: float = 0.20
+    n_wavelengths: int = 5
+    fpm_radius_mas: float = 26.5
+    lyot_inner_fraction: float = 0.12
+    lyot_outer_fraction: float = 0.982
+    dark_hole_inner_lod: float = 3.5
+    dark_hole_outer_lod: float = 12.0
+
+
+@dataclass(frozen=True)
+class SeriesParams:
+    """Wavefront time series ([P22] section 2.1)."""
+
+    n_pixels: int = 128
+    n_frames: int = 8000
+    sample_rate_hz: float = 400.0
+    #: High-pass cut-off of the synthetic series [Hz]: [P22] ignores dynamics below ~1 Hz,
+    #: left to telescope control (see :mod:`yieldao.wavefront.synthetic`).
+    highpass_hz: float = 1.0
+    highpass_order: int = 2
+    n_modes: int = 50
+
+
+@dataclass(frozen=True)
+class YieldParams:
+    """AYO-style exoEarth yield assumptions ([P22] section 4.3; [S14], [S15], [S19])."""
+
+    eta_earth: float = 0.24
+    geometric_albedo: float = 0.2
+    #: EEC inner/outer semi-major axis at 1 L_sun [AU] and radius range [R_earth] [S19].
+    hz_inner_au: float = 0.95
+    hz_outer_au: float = 1.67
+    radius_min_coeff_rearth: float = 0.8   # R_min = 0.8 a^-1/2 (a in AU, Earth-equivalent)
+    radius_max_rearth: float = 1.4
+    detection_snr: float = 7.0
+    detection_wavelength_m: float = 550e-9
+    detection_bandwidth_fraction: float = 0.20
+    characterisation_wavelength_m: float = 950e-9
+    characterisation_resolution: float = 70.0
+    characterisation_snr: float = 10.0
+    min_visits: int = 6
+    mission_time_yr: float = 2.0
+    max_single_observation_s: float = 2 * 30.4375 * 86400.0
+    noise_floor_fractions: tuple = (0.5, 0.1)
+    zodi_mag_arcsec2: float = 23.0
+    exozodi_zodis: float = 3.0
+    n_planets_per_star: int = 10_000
+    telescope_diameter_m: float = 15.0
+    iwa_lod: float = 3.5
+    owa_lod: float = 12.0
+
+
+@dataclass(frozen=True)
+class Config:
+    """All parameter groups; ``Config()`` is the paper's configuration."""
+
+    telescope: TelescopeParams = field(default_factory=TelescopeParams)
+    wfs: WFSParams = field(default_factory=WFSParams)
+    loop: LoopParams = field(default_factory=LoopParams)
+    coronagraph: CoronagraphParams = field(default_factory=CoronagraphParams)
+    series: SeriesParams = field(default_factory=SeriesParams)
+    yields: YieldParams = field(default_factory=YieldParams)
