@@ -30,7 +30,7 @@ def _stage_modules():
         try:
             yield importlib.import_module(name)
         except ModuleNotFoundError as exc:  # a stage that has not landed yet
-            if exc.name != name:
+            if exc.name is None or not name.startswith(exc.name):
                 raise
 
 
