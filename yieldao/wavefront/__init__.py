@@ -1,0 +1,58 @@
+"""Wavefront stage: OPD time series -> PCA modes -> one-sided modal PSDs (paper section 2).
+
+Typical use::
+
+    from yieldao.wavefront import generate_series, pca_decompose, modal_psd, modes_table
+    series = generate_series("B", seed=0)        # 8000 x 128 x 128, 400 Hz, 9.9 pm RMS
+    basis = pca_decompose(series, n_modes=50)    # orthonormal modes, coefficients in m
+    psd = modal_psd(basis)                       # one-sided, integrates to the variances
+    modes_table(basis, psd, 10)                  # Table-1 style DataFrame
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..defaults import Config
+from ..errors import InputError
+from .io import read_modes_fits, read_psd_csv, write_modes_fits, write_psd_csv
+from .pca import pca_decompose
+from .products import ModalBasis, ModalPSD, OPDSeries, Pupil
+from .psd import (band_variance_fraction, find_vibration_peaks, fit_psd_slope, modal_psd,
+                  psd_of_series)
+from .pupil import make_luvoir_a_pupil
+from .series import highpass_opd, load_opd_series, write_opd_fits
+from .synthetic import generate_random_segment_series, generate_series, series_spec
+from .table import modes_table
+
+__all__ = ["Pupil", "OPDSeries", "ModalBasis", "ModalPSD", "make_luvoir_a_pupil",
+           "generate_series", "generate_random_segment_series", "series_spec",
+           "load_opd_series", "write_opd_fits", "highpass_opd", "pca_decompose",
+           "modal_psd", "psd_of_series", "fit_psd_slope", "find_vibration_peaks",
+           "band_variance_fraction", "modes_table", "write_modes_fits", "read_modes_fits",
+           "write_psd_csv", "read_psd_csv", "get_series"]
+
+
+def get_series(name_or_path: str, config: Config = Config(), *, seed: int = 0,
+               sample_rate_hz: float | None = None, highpass_hz: float | None = None,
+               rms_scale: float = 1.0) -> OPDSeries:
+    """A synthetic series by name ("A", "B", "C", "random") or a file loaded by path.
+
+    Synthetic series use ``config.series`` (frames, rate, pixels; the high-pass default
+    of the case unless ``highpass_hz`` is given). Files keep their data unless
+    ``highpass_hz`` is given.
+    """
+    if name_or_path in ("A", "B", "C", "random"):
+        p = config.series
+        hp = highpass_hz
+        if hp is None and name_or_path != "random":
+            hp = p.highpass_hz
+        return generate_series(name_or_path, seed=seed, n_frames=p.n_frames,
+                               sample_rate_hz=p.sample_rate_hz, n_pixels=p.n_pixels,
+                               highpass_hz=hp, highpass_order=p.highpass_order,
+                               rms_scale=rms_scale)
+    path = Path(name_or_path)
+    if not path.exists():
+        raise InputError(f"series {name_or_path!r} is neither A, B, C, random nor an "
+                         "existing file")
+    return load_opd_series(path, sample_rate_hz=sample_rate_hz, highpass_hz=highpass_hz or 0.0,
+                           highpass_order=config.series.highpass_order)

@@ -117,11 +117,18 @@ class OPDSeries:
                              "(the sample rate must be positive)")
         if opd.dtype != np.float32:
             opd = opd.astype(np.float32)
-        finite = np.isfinite(opd[:, mask])
-        if not finite.all():
-            bad_frames = np.flatnonzero(~finite.all(axis=1))
+        outside_nonzero = False
+        bad_frames = []
+        for i0 in range(0, opd.shape[0], 256):  # chunked: no full-size temporaries
+            block = opd[i0:i0 + 256]
+            finite = np.isfinite(block[:, mask]).all(axis=1)
+            bad_frames.extend(i0 + np.flatnonzero(~finite))
+            outside_nonzero = outside_nonzero or bool(np.any(block[:, ~mask] != 0))
+        if bad_frames:
             raise InputError(f"opd_m has non-finite (NaN/inf) values inside the pupil in "
-                             f"{bad_frames.size} frame(s), first frame {int(bad_frames[0])}")
+                             f"{len(bad_frames)} frame(s), first frame {int(bad_frames[0])}")
+        if outside_nonzero:  # values outside the pupil are meaningless: store zeros
+            opd = np.where(mask, opd, np.float32(0))
         object.__setattr__(self, "opd_m", opd)
         object.__setattr__(self, "mask", mask)
 
@@ -138,15 +145,23 @@ class OPDSeries:
         return self.n_frames * self.sample_interval_s
 
     def pupil_values(self) -> np.ndarray:
-        """(n_frames, n_pupil_pixels) float32 view-copy of the OPD inside the mask."""
-        return self.opd_m[:, self.mask]
+        """(n_frames, n_pupil_pixels) float32 copy of the OPD inside the mask."""
+        # integer column indexing of the flattened cube is ~2x faster than a boolean mask
+        return self.opd_m.reshape(self.n_frames, -1)[:, np.flatnonzero(self.mask.ravel())]
 
     def rms_m(self) -> float:
         """Total RMS OPD [m]: sqrt of the time-averaged spatial variance about the temporal
         mean (paper appendix, eq. ``temporal_spatial_variance``)."""
-        x = self.pupil_values().astype(np.float64)
-        x -= x.mean(axis=0)
-        return float(np.sqrt(np.mean(x ** 2)))
+        n_pix = int(self.mask.sum())
+        mean = np.zeros(n_pix)
+        total = 0.0
+        for i0 in range(0, self.n_frames, 512):  # chunked: float64 sums, small memory
+            block = self.opd_m[i0:i0 + 512][:, self.mask].astype(np.float64)
+            mean += block.sum(axis=0)
+            total += float(np.sum(block ** 2))
+        mean /= self.n_frames
+        var = total / (self.n_frames * n_pix) - float(np.mean(mean ** 2))
+        return float(np.sqrt(max(var, 0.0)))
 
 
 @dataclass(frozen=True)

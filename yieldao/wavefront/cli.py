@@ -1,0 +1,55 @@
+"""``yieldao modes``: PCA modes, PSDs and the Table-1 style table of an OPD series."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .._io import atomic_path
+from . import (get_series, modal_psd, modes_table, pca_decompose, write_modes_fits,
+               write_psd_csv)
+from .plots import plot_modes, plot_psds
+
+COMMAND = "modes"
+HELP = ("wavefront stage: decompose an OPD time series into orthonormal PCA modes and "
+        "their one-sided temporal PSDs (paper section 2)")
+
+
+def add_arguments(p):
+    p.add_argument("--series", default="B",
+                   help="A, B, C (synthetic LM-like series), random (segment pistons) or a "
+                        "FITS/NPY/NPZ cube path (default B)")
+    p.add_argument("--n-modes", type=int, default=None,
+                   help="modes to keep (default: config series.n_modes = 50)")
+    p.add_argument("--seed", type=int, default=0, help="temporal realisation of synthetic series")
+    p.add_argument("--rate", type=float, default=None, help="frame rate [Hz] of a file without it")
+    p.add_argument("--highpass-hz", type=float, default=None,
+                   help="low-frequency cut-off [Hz] (synthetic default 1, files: none)")
+    p.add_argument("--write-series", action="store_true",
+                   help="also write the OPD cube as series.fits")
+    p.add_argument("--out", default="yieldao-out/modes", help="output folder")
+
+
+def run(args, config) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    series = get_series(args.series, config, seed=args.seed, sample_rate_hz=args.rate,
+                        highpass_hz=args.highpass_hz)
+    n_modes = args.n_modes or config.series.n_modes
+    if args.series == "random" and args.n_modes is None:
+        n_modes = 120
+    basis = pca_decompose(series, n_modes=min(n_modes, series.n_frames))
+    psd = modal_psd(basis)
+    table = modes_table(basis, psd)
+    with atomic_path(out / "modes_table.csv") as tmp:
+        table.to_csv(tmp, index=False, float_format="%.6g")
+    write_modes_fits(basis, out / "modes.fits")
+    write_psd_csv(psd, out / "psd.csv")
+    plot_modes(basis, out / "modes.png")
+    plot_psds(psd, out / "psd.png")
+    if args.write_series:
+        from .series import write_opd_fits
+        write_opd_fits(series, out / "series.fits")
+    print(f"series {series.name}: {series.n_frames} frames at {series.sample_rate_hz:g} Hz, "
+          f"total RMS {series.rms_m() * 1e12:.2f} pm")
+    print(table.head(10).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    print(f"wrote {out}/modes_table.csv, modes.fits, psd.csv, modes.png, psd.png")
+    return 0

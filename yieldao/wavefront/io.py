@@ -1,0 +1,99 @@
+"""FITS/CSV files of the wavefront stage's products (read back into the same products).
+
+``modes.fits``: primary HDU = modes (n_modes, N, N) float64, dimensionless, orthonormal over
+the pupil; extensions ``MASK`` (uint8), ``COEFFS`` (n_modes, n_frames) [m], ``SVALS`` (binary
+table: singular_value, variance_fraction); header DT [s], TOTVAR [m^2], SERIES.
+``psd.csv``: column ``freq_hz`` then ``mode_1`` ... in m^2/Hz (one-sided), with a comment
+header giving the sample rate and the estimator.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .._io import atomic_path
+from ..errors import InputError
+from .products import ModalBasis, ModalPSD
+
+__all__ = ["write_modes_fits", "read_modes_fits", "write_psd_csv", "read_psd_csv"]
+
+
+def write_modes_fits(basis: ModalBasis, path) -> Path:
+    from astropy.io import fits
+
+    from .. import __version__
+    hdr = fits.Header()
+    hdr["BUNIT"] = ("", "modes are dimensionless; coefficients in m")
+    hdr["DT"] = (float(basis.sample_interval_s), "[s] time between frames")
+    hdr["TOTVAR"] = (float(basis.total_variance_m2), "[m^2] total OPD variance of the series")
+    hdr["SERIES"] = basis.name
+    hdr["NORM"] = ("mean over pupil of Z_i Z_j = delta_ij", "paper eq. orthonormalbasis")
+    hdr["CREATOR"] = f"yieldao {__version__}"
+    svals = fits.BinTableHDU.from_columns([
+        fits.Column("singular_value", "D", array=basis.singular_values),
+        fits.Column("variance_fraction", "D", array=basis.variance_fraction)], name="SVALS")
+    hdul = fits.HDUList([fits.PrimaryHDU(basis.modes, header=hdr),
+                         fits.ImageHDU(basis.mask.astype(np.uint8), name="MASK"),
+                         fits.ImageHDU(basis.coefficients_m, name="COEFFS"), svals])
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        hdul.writeto(tmp, overwrite=True)
+    return path
+
+
+def read_modes_fits(path) -> ModalBasis:
+    from astropy.io import fits
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"modes file {str(path)!r} does not exist")
+    with fits.open(path, memmap=False) as hdul:
+        for ext in ("MASK", "COEFFS", "SVALS"):
+            if ext not in hdul:
+                raise InputError(f"{path.name} has no {ext} extension: not a yieldao modes file")
+        h = hdul[0].header
+        return ModalBasis(modes=np.array(hdul[0].data, dtype=float),
+                          coefficients_m=np.array(hdul["COEFFS"].data, dtype=float),
+                          singular_values=np.array(hdul["SVALS"].data["singular_value"]),
+                          variance_fraction=np.array(hdul["SVALS"].data["variance_fraction"]),
+                          mask=np.array(hdul["MASK"].data).astype(bool),
+                          sample_interval_s=float(h["DT"]),
+                          total_variance_m2=float(h["TOTVAR"]), name=str(h.get("SERIES", "")))
+
+
+def write_psd_csv(psd: ModalPSD, path) -> Path:
+    df = pd.DataFrame({"freq_hz": psd.freq_hz})
+    for i, row in enumerate(psd.psd_m2_per_hz, start=1):
+        df[f"mode_{i}"] = row
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        with open(tmp, "w") as fh:
+            fh.write(f"# one-sided PSD of modal coefficients [m^2/Hz]; series {psd.name}\n")
+            fh.write(f"# sample_rate_hz = {psd.sample_rate_hz!r}\n")
+            fh.write(f"# method = {psd.method}\n")
+            df.to_csv(fh, index=False, float_format="%.10e")
+    return path
+
+
+def read_psd_csv(path) -> ModalPSD:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"PSD file {str(path)!r} does not exist")
+    meta = {}
+    with open(path) as fh:
+        for line in fh:
+            if not line.startswith("#"):
+                break
+            if "=" in line:
+                k, v = line[1:].split("=", 1)
+                meta[k.strip()] = v.strip()
+    if "sample_rate_hz" not in meta:
+        raise InputError(f"{path.name}: missing '# sample_rate_hz = ...' header line")
+    df = pd.read_csv(path, comment="#")
+    cols = [c for c in df.columns if c.startswith("mode_")]
+    if "freq_hz" not in df or not cols:
+        raise InputError(f"{path.name}: needs a freq_hz column and mode_1, mode_2, ... columns")
+    return ModalPSD(df["freq_hz"].to_numpy(), df[cols].to_numpy().T,
+                    float(meta["sample_rate_hz"]), name=path.stem,
+                    method=meta.get("method", ""))

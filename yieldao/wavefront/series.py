@@ -1,0 +1,200 @@
+"""OPD series I/O: FITS cubes (astropy) and ``.npy``/``.npz`` loaders, a FITS writer, and a
+zero-phase high-pass filter.
+
+FITS convention written by :func:`write_opd_fits` (and read back exactly):
+primary HDU = float32 cube (n_frames, N, N) [BUNIT = 'm'], header ``RATE_HZ`` (frames per
+second), ``TAXIS = 'first'``; image extension ``MASK`` (uint8, 1 inside the pupil).
+Other FITS cubes are accepted with the time axis first or last (``time_axis``), the rate
+from the ``sample_rate_hz`` argument or from the header (``RATE_HZ``, ``SAMPRATE``,
+``FPS``, or ``DT``/``CDELT3`` in seconds), units from ``BUNIT`` (m, um, nm, pm).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, check_choice, check_in_range, check_integer, check_positive
+from .._io import atomic_path
+from .products import OPDSeries
+
+__all__ = ["load_opd_series", "write_opd_fits", "highpass_opd", "highpass_response"]
+
+_UNIT_TO_M = {"m": 1.0, "meter": 1.0, "meters": 1.0, "um": 1e-6, "micron": 1e-6,
+              "nm": 1e-9, "pm": 1e-12}
+
+
+def highpass_response(freq_hz, cutoff_hz: float, order: int = 2) -> np.ndarray:
+    """Power response |H(f)|^2 = (f/fc)^(2n) / (1 + (f/fc)^(2n)) of a Butterworth high-pass.
+
+    ``cutoff_hz = 0`` means no filter (response 1). Used both by the synthetic generator
+    (on its spectra) and by :func:`highpass_opd` (on data).
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    check_in_range("highpass cutoff_hz", cutoff_hz, 0.0, None)
+    check_integer("highpass order", order, 1, 16)
+    if cutoff_hz == 0:
+        return np.ones_like(f)
+    x = (np.abs(f) / cutoff_hz) ** (2 * order)
+    return x / (1.0 + x)
+
+
+def highpass_opd(opd_m: np.ndarray, sample_interval_s: float, cutoff_hz: float,
+                 order: int = 2, chunk_pixels: int = 2048) -> np.ndarray:
+    """Zero-phase high-pass filter of an OPD cube along time (Fourier domain).
+
+    The paper ignores dynamics below ~1 Hz (left to telescope control, section 2.1); this
+    applies the amplitude response sqrt(|H|^2) of :func:`highpass_response` frequency by
+    frequency, so the filtered series' PSD is the input PSD times |H|^2. The DC term is
+    removed. Pixels are processed in chunks to bound memory.
+    """
+    check_positive("sample_interval_s", sample_interval_s)
+    n = opd_m.shape[0]
+    flat = opd_m.reshape(n, -1)
+    gain = np.sqrt(highpass_response(np.fft.rfftfreq(n, sample_interval_s), cutoff_hz,
+                                     order))[:, None]
+    out = np.empty_like(flat, dtype=np.float32)
+    for j in range(0, flat.shape[1], chunk_pixels):
+        block = np.fft.rfft(flat[:, j:j + chunk_pixels].astype(np.float64), axis=0)
+        out[:, j:j + chunk_pixels] = np.fft.irfft(block * gain, n, axis=0)
+    return out.reshape(opd_m.shape)
+
+
+def _rate_from_header(header) -> float | None:
+    for key in ("RATE_HZ", "SAMPRATE", "FPS"):
+        if key in header:
+            return float(header[key])
+    for key in ("DT", "CDELT3"):
+        if key in header and float(header[key]) != 0:
+            return 1.0 / float(header[key])
+    return None
+
+
+def _orient(cube: np.ndarray, time_axis: str) -> np.ndarray:
+    if cube.ndim != 3:
+        raise InputError(f"an OPD series must be a 3-D cube, got {cube.ndim}-D with shape "
+                         f"{cube.shape}")
+    check_choice("time_axis", time_axis, ("first", "last", "auto"))
+    if time_axis == "auto":
+        if cube.shape[1] == cube.shape[2]:
+            time_axis = "first"
+        elif cube.shape[0] == cube.shape[1]:
+            time_axis = "last"
+        else:
+            raise InputError(f"cannot tell the time axis of a cube of shape {cube.shape}: "
+                             "pass time_axis='first' or 'last'")
+    return cube if time_axis == "first" else np.moveaxis(cube, -1, 0)
+
+
+def load_opd_series(path, *, sample_rate_hz: float | None = None, time_axis: str = "auto",
+                    mask=None, units: str | None = None, highpass_hz: float = 0.0,
+                    highpass_order: int = 2, name: str | None = None) -> OPDSeries:
+    """Load an OPD time series from a FITS cube, ``.npy`` or ``.npz`` file.
+
+    Parameters
+    ----------
+    path : str or Path
+    sample_rate_hz : float, optional
+        Frame rate; required unless the file carries it (FITS header or an npz key
+        ``sample_rate_hz`` / ``sample_interval_s``).
+    time_axis : {"auto", "first", "last"}
+        Position of the time axis; "auto" takes the axis that is not one of two equal ones.
+    mask : (N, N) bool array, optional
+        Pupil mask; default: the file's ``MASK`` extension / ``mask`` key, else the pixels
+        that are non-zero in any frame.
+    units : str, optional
+        Units of the stored values (m, um, nm, pm); default from BUNIT, else metres.
+    highpass_hz : float
+        High-pass cut-off applied after loading (0 = none, the default: the data are
+        returned as stored). The paper ignores dynamics below ~1 Hz; pass 1.0 to follow it.
+    highpass_order : int
+    name : str, optional
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"OPD series file {str(path)!r} does not exist")
+    header_rate = None
+    file_mask = None
+    suffix = "".join(path.suffixes[-2:]).lower() if path.suffix == ".gz" else path.suffix.lower()
+    if suffix in (".fits", ".fit", ".fts", ".fits.gz"):
+        from astropy.io import fits
+        with fits.open(path, memmap=False) as hdul:
+            cube = np.asarray(hdul[0].data)
+            header = hdul[0].header
+            header_rate = _rate_from_header(header)
+            if units is None and "BUNIT" in header:
+                units = str(header["BUNIT"]).strip().lower()
+            if "MASK" in hdul:
+                file_mask = np.asarray(hdul["MASK"].data).astype(bool)
+            if str(header.get("TAXIS", "")).lower() in ("first", "last") and time_axis == "auto":
+                time_axis = str(header["TAXIS"]).lower()
+    elif suffix == ".npy":
+        cube = np.load(path, allow_pickle=False)
+    elif suffix == ".npz":
+        with np.load(path, allow_pickle=False) as data:
+            keys = list(data.files)
+            key = "opd" if "opd" in keys else next((k for k in keys if data[k].ndim == 3), None)
+            if key is None:
+                raise InputError(f"{path.name}: no 3-D array (expected key 'opd')")
+            cube = data[key]
+            if "mask" in keys:
+                file_mask = data["mask"].astype(bool)
+            if "sample_rate_hz" in keys:
+                header_rate = float(data["sample_rate_hz"])
+            elif "sample_interval_s" in keys:
+                header_rate = 1.0 / float(data["sample_interval_s"])
+            if units is None and "units" in keys:
+                units = str(data["units"])
+    else:
+        raise InputError(f"unsupported OPD file type {path.suffix!r}: use .fits, .npy or .npz")
+    cube = _orient(np.asarray(cube), time_axis)
+    rate = sample_rate_hz if sample_rate_hz is not None else header_rate
+    if rate is None:
+        raise InputError(f"{path.name}: the sample rate is not in the file; pass "
+                         "sample_rate_hz")
+    if not np.isfinite(rate) or rate <= 0:
+        raise InputError(f"sample_rate_hz = {rate!r} must be finite and > 0")
+    units = (units or "m").lower()
+    if units not in _UNIT_TO_M:
+        raise InputError(f"units {units!r} not one of {sorted(_UNIT_TO_M)}")
+    if mask is None:
+        mask = file_mask
+    if mask is None:
+        with np.errstate(invalid="ignore"):
+            mask = np.any(cube != 0, axis=0)
+    mask = np.asarray(mask)
+    if mask.shape != cube.shape[1:]:
+        raise InputError(f"mask shape {mask.shape} does not match the frame shape "
+                         f"{cube.shape[1:]}")
+    opd = cube.astype(np.float32) * np.float32(_UNIT_TO_M[units])
+    if highpass_hz:
+        opd = highpass_opd(np.where(mask, opd, 0), 1.0 / rate, highpass_hz, highpass_order)
+    return OPDSeries(opd_m=opd, mask=mask.astype(bool), sample_interval_s=1.0 / rate,
+                     name=name or path.stem,
+                     metadata={"source": str(path), "highpass_hz": float(highpass_hz)})
+
+
+def write_opd_fits(series: OPDSeries, path, overwrite: bool = True) -> Path:
+    """Write a series as a FITS cube that :func:`load_opd_series` reads back exactly."""
+    from astropy.io import fits
+
+    from .. import __version__
+
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise InputError(f"{str(path)!r} exists (overwrite=False)")
+    hdr = fits.Header()
+    hdr["BUNIT"] = ("m", "optical path difference")
+    hdr["RATE_HZ"] = (float(series.sample_rate_hz), "frames per second")
+    hdr["DT"] = (float(series.sample_interval_s), "[s] time between frames")
+    hdr["TAXIS"] = ("first", "time axis position in the cube")
+    hdr["SERIES"] = series.name
+    hdr["CREATOR"] = f"yieldao {__version__}"
+    for k, v in list(series.metadata.items())[:40]:
+        if isinstance(v, (int, float, str, bool)) and len(str(k)) <= 60:
+            hdr[f"HIERARCH YIELDAO {str(k).upper()}"] = v
+    primary = fits.PrimaryHDU(np.asarray(series.opd_m, dtype=np.float32), header=hdr)
+    mask_hdu = fits.ImageHDU(series.mask.astype(np.uint8), name="MASK")
+    with atomic_path(path) as tmp:
+        fits.HDUList([primary, mask_hdu]).writeto(tmp, overwrite=True)
+    return path
