@@ -426,11 +426,17 @@ def generate_random_segment_series(*, seed: int = 0, n_frames: int = 8000,
                                n_fft, rng)
     mask = pupil.mask
     index = pupil.segment_index[mask].astype(int)
-    values = pistons.T[:, index]                       # (n_frames, n_mask)
-    values -= values.mean(axis=0)
-    values *= spec.total_rms_m * rms_scale / np.sqrt(np.mean(values ** 2))
+    # pistons have zero temporal mean and unit variance; the pupil variance is the
+    # pixel-count-weighted mean of the segment variances
+    counts = np.bincount(index, minlength=pupil.n_segments)
+    pupil_var = np.sum(counts * pistons.var(axis=1)) / index.size
+    scale = spec.total_rms_m * rms_scale / np.sqrt(pupil_var)
     opd = np.zeros((n_frames, pupil.n_pixels, pupil.n_pixels), dtype=np.float32)
-    opd[:, mask] = values.astype(np.float32)
+    flat = opd.reshape(n_frames, -1)
+    cols = np.flatnonzero(mask.ravel())
+    seg_f32 = (pistons.T * scale).astype(np.float32)     # (n_frames, n_segments)
+    for i0 in range(0, n_frames, 1000):                   # chunked gather: small memory
+        flat[i0:i0 + 1000, cols] = seg_f32[i0:i0 + 1000][:, index]
     meta = {"generator": "yieldao.wavefront.synthetic", "case": "random", "seed": seed,
             "highpass_hz": spec.highpass_hz, "psd_slope": psd_slope,
             "rms_scale": rms_scale, "oversample": oversample,
