@@ -1,0 +1,112 @@
+"""Resumable parameter sweeps: serial, local processes, or a running Dask cluster.
+
+A sweep is a list of hashable, frozen scenario objects and a pure function
+``compute(scenario) -> dict[str, ndarray]``. Each finished scenario is written at once,
+atomically, to ``<out>/<label>-<key>.npz`` where ``key`` is the content key of the
+scenario (:func:`yieldao._io.content_key`: every field plus the package version); a rerun
+loads what is there (the key stored in the file must match) and computes only the rest.
+Because ``compute`` is pure and results are stored exactly, the numbers are identical
+whichever way the sweep runs.
+
+Execution: ``scheduler=None`` or ``"serial"`` (default), ``"processes"`` (a local
+``ProcessPoolExecutor`` with ``n_workers``), or the address of a running Dask scheduler
+(``"tcp://host:8786"``) or a ``distributed.Client``.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+from pathlib import Path
+
+from tqdm.auto import tqdm
+
+from .._io import NpzCache, content_key
+from ..errors import InputError
+
+__all__ = ["scenario_label", "run_sweep"]
+
+
+def scenario_label(scenario) -> str:
+    """Short file-name-safe label of a scenario (its field values joined)."""
+    if dataclasses.is_dataclass(scenario):
+        parts = [str(getattr(scenario, f.name)) for f in dataclasses.fields(scenario)][:5]
+    else:
+        parts = [str(scenario)]
+    label = "_".join(parts)
+    return "".join(c if c.isalnum() or c in "-_." else "-" for c in label)[:80]
+
+
+def _submit_all(todo, compute, scheduler, n_workers):
+    """Yield (scenario, result) as they complete."""
+    if scheduler in (None, "serial"):
+        for sc in todo:
+            yield sc, compute(sc)
+        return
+    if scheduler == "processes":
+        with cf.ProcessPoolExecutor(max_workers=n_workers) as pool:
+            futures = {pool.submit(compute, sc): sc for sc in todo}
+            for fut in cf.as_completed(futures):
+                yield futures[fut], fut.result()
+        return
+    try:
+        from distributed import Client, as_completed
+    except ImportError as exc:  # pragma: no cover
+        raise InputError("a Dask scheduler needs the 'distributed' package") from exc
+    own = isinstance(scheduler, str)
+    if own and not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+        raise InputError(f"scheduler {scheduler!r} must be 'serial', 'processes' or a Dask "
+                         "address such as tcp://127.0.0.1:8786")
+    client = Client(scheduler) if own else scheduler
+    try:
+        futures = client.map(compute, todo, pure=False)
+        owner = {f.key: sc for f, sc in zip(futures, todo)}
+        for fut in as_completed(futures):
+            yield owner[fut.key], fut.result()
+    finally:
+        if own:
+            client.close()
+
+
+def run_sweep(scenarios, compute, out_dir, *, scheduler=None, n_workers: int | None = None,
+              progress: bool = True, desc: str = "scenarios") -> dict:
+    """Evaluate ``compute`` on every scenario, saving each result as it completes.
+
+    Parameters
+    ----------
+    scenarios : sequence of frozen dataclasses (or other content-hashable values)
+    compute : callable
+        Pure, picklable (module-level) function returning a dict of numpy arrays.
+    out_dir : path
+    scheduler : None, "serial", "processes", a Dask address, or a distributed.Client
+    n_workers : int, optional
+        Local processes (``scheduler="processes"``).
+    progress : bool
+        Show a tqdm bar of scenarios done / total.
+
+    Returns
+    -------
+    dict
+        scenario -> result dict (loaded from disk for those already done).
+    """
+    scenarios = list(scenarios)
+    if len(set(map(content_key, scenarios))) != len(scenarios):
+        raise InputError("the sweep lists the same scenario twice")
+    cache = NpzCache(out_dir)
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    results, todo = {}, []
+    for sc in scenarios:
+        got = cache.get(scenario_label(sc), content_key(sc))
+        if got is None:
+            todo.append(sc)
+        else:
+            results[sc] = got
+    bar = tqdm(total=len(scenarios), initial=len(results), desc=desc, disable=not progress,
+               unit="scenario")
+    try:
+        for sc, res in _submit_all(todo, compute, scheduler, n_workers):
+            cache.put(scenario_label(sc), content_key(sc), res)
+            results[sc] = res
+            bar.update(1)
+    finally:
+        bar.close()
+    return {sc: results[sc] for sc in scenarios}
