@@ -118,3 +118,18 @@ def test_modes_cli_writes_table_maps_psds_and_figures(tmp_path):
 def test_modes_cli_reports_a_missing_file(tmp_path, capsys):
     assert main(["modes", "--series", str(tmp_path / "no.fits"), "--out", str(tmp_path)]) == 2
     assert "neither" in capsys.readouterr().err
+
+
+def test_series_modes_cache_returns_identical_products(tmp_path):
+    from yieldao.config import apply_overrides
+    from yieldao.defaults import Config
+    from yieldao.wavefront import series_modes
+    cfg = apply_overrides(Config(), ["series.n_frames=600", "series.n_pixels=32"])
+    b1, p1 = series_modes("B", cfg, n_modes=8, cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("modes-*.npz"))) == 1
+    b2, p2 = series_modes("B", cfg, n_modes=8, cache_dir=tmp_path)
+    assert b1.modes.tobytes() == b2.modes.tobytes()
+    assert p1.psd_m2_per_hz.tobytes() == p2.psd_m2_per_hz.tobytes()
+    b3, _ = series_modes("B", cfg, n_modes=8, seed=1, cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("modes-*.npz"))) == 2
+    assert b3.coefficients_m.tobytes() != b1.coefficients_m.tobytes()

@@ -40,6 +40,8 @@ class ContrastMap:
     diameter_m : float
     label : str
     metadata : dict
+    dark_hole_mean : (n_mag,) float64 or None
+    static_dark_hole_mean : float or None
     """
 
     separation_lod: np.ndarray
@@ -52,6 +54,11 @@ class ContrastMap:
     diameter_m: float = 15.0
     label: str = ""
     metadata: dict = field(default_factory=dict)
+    #: Mean over the dark-hole pixels of the band-averaged map, per magnitude (n_mag,)
+    #: (the quantity of the paper's Figs. 10 and 12); None when not computed.
+    dark_hole_mean: np.ndarray | None = None
+    #: Dark-hole mean of |E0|^2 (the perfectly stable telescope).
+    static_dark_hole_mean: float | None = None
 
     def __post_init__(self):
         sep = check_shape("separation_lod", check_finite("separation_lod",
@@ -65,6 +72,11 @@ class ContrastMap:
                     shape=(mag.size, sep.size))
         for name in ("static_contrast", "core_throughput", "core_area_lod2"):
             check_shape(name, check_finite(name, getattr(self, name)), shape=(sep.size,))
+        if self.dark_hole_mean is not None:
+            dh = check_shape("dark_hole_mean", check_finite("dark_hole_mean",
+                                                            self.dark_hole_mean),
+                             shape=(mag.size,))
+            object.__setattr__(self, "dark_hole_mean", np.asarray(dh, dtype=float))
         if np.any(np.asarray(self.raw_contrast) <= 0):
             raise InputError("raw_contrast must be > 0 everywhere (log interpolation)")
 

@@ -29,7 +29,7 @@ __all__ = ["Pupil", "OPDSeries", "ModalBasis", "ModalPSD", "make_luvoir_a_pupil"
            "load_opd_series", "write_opd_fits", "highpass_opd", "pca_decompose",
            "modal_psd", "psd_of_series", "fit_psd_slope", "find_vibration_peaks",
            "band_variance_fraction", "modes_table", "write_modes_fits", "read_modes_fits",
-           "write_psd_csv", "read_psd_csv", "get_series"]
+           "write_psd_csv", "read_psd_csv", "get_series", "series_modes"]
 
 
 def get_series(name_or_path: str, config: Config = Config(), *, seed: int = 0,
@@ -56,3 +56,50 @@ def get_series(name_or_path: str, config: Config = Config(), *, seed: int = 0,
                          "existing file")
     return load_opd_series(path, sample_rate_hz=sample_rate_hz, highpass_hz=highpass_hz or 0.0,
                            highpass_order=config.series.highpass_order)
+
+
+def series_modes(name_or_path: str, config: Config = Config(), *, seed: int = 0,
+                 n_modes: int | None = None, rms_scale: float = 1.0,
+                 cache_dir=None) -> tuple[ModalBasis, ModalPSD]:
+    """PCA basis and one-sided modal PSDs of a series, cached on disk when ``cache_dir``.
+
+    The cache key holds the series name (or the file's bytes hash), the seed, the
+    ``config.series`` parameters, ``n_modes``, ``rms_scale`` and the package version.
+    """
+    import numpy as np
+
+    from .._io import NpzCache, content_key
+
+    n_modes = n_modes or config.series.n_modes
+    key_src = name_or_path
+    if name_or_path not in ("A", "B", "C", "random"):
+        import hashlib
+        key_src = hashlib.sha256(Path(name_or_path).read_bytes()).hexdigest()
+    key = content_key("series_modes", key_src, seed, config.series, n_modes, rms_scale)
+    cache = NpzCache(cache_dir) if cache_dir is not None else None
+    got = cache.get("modes", key) if cache is not None else None
+    if got is not None:
+        basis = ModalBasis(modes=got["modes"], coefficients_m=got["coefficients_m"],
+                           singular_values=got["singular_values"],
+                           variance_fraction=got["variance_fraction"], mask=got["mask"],
+                           sample_interval_s=float(got["sample_interval_s"]),
+                           total_variance_m2=float(got["total_variance_m2"]),
+                           name=str(got["name"]))
+        psd = ModalPSD(got["freq_hz"], got["psd_m2_per_hz"], float(got["sample_rate_hz"]),
+                       name=str(got["name"]), method=str(got["method"]))
+        return basis, psd
+    series = get_series(name_or_path, config, seed=seed, rms_scale=rms_scale)
+    basis = pca_decompose(series, n_modes=min(n_modes, series.n_frames))
+    del series
+    psd = modal_psd(basis)
+    if cache is not None:
+        cache.put("modes", key, {
+            "modes": basis.modes, "coefficients_m": basis.coefficients_m,
+            "singular_values": basis.singular_values,
+            "variance_fraction": basis.variance_fraction, "mask": basis.mask,
+            "sample_interval_s": np.array(basis.sample_interval_s),
+            "total_variance_m2": np.array(basis.total_variance_m2),
+            "name": np.array(basis.name), "freq_hz": psd.freq_hz,
+            "psd_m2_per_hz": psd.psd_m2_per_hz, "sample_rate_hz": np.array(psd.sample_rate_hz),
+            "method": np.array(psd.method)})
+    return basis, psd
