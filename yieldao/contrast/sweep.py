@@ -26,8 +26,17 @@ from ..errors import InputError
 __all__ = ["scenario_label", "run_sweep"]
 
 
+def _key(scenario) -> str:
+    """Content key of a scenario; objects may define ``cache_key()`` to exclude fields
+    that do not change the result (e.g. a cache directory)."""
+    return scenario.cache_key() if hasattr(scenario, "cache_key") else content_key(scenario)
+
+
 def scenario_label(scenario) -> str:
-    """Short file-name-safe label of a scenario (its field values joined)."""
+    """Short file-name-safe label of a scenario (its ``label()`` or its field values)."""
+    if callable(getattr(scenario, "label", None)):
+        label = scenario.label()
+        return "".join(c if c.isalnum() or c in "-_.+" else "-" for c in label)[:80]
     if dataclasses.is_dataclass(scenario):
         parts = [str(getattr(scenario, f.name)) for f in dataclasses.fields(scenario)][:5]
     else:
@@ -89,13 +98,13 @@ def run_sweep(scenarios, compute, out_dir, *, scheduler=None, n_workers: int | N
         scenario -> result dict (loaded from disk for those already done).
     """
     scenarios = list(scenarios)
-    if len(set(map(content_key, scenarios))) != len(scenarios):
+    if len(set(map(_key, scenarios))) != len(scenarios):
         raise InputError("the sweep lists the same scenario twice")
     cache = NpzCache(out_dir)
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     results, todo = {}, []
     for sc in scenarios:
-        got = cache.get(scenario_label(sc), content_key(sc))
+        got = cache.get(scenario_label(sc), _key(sc))
         if got is None:
             todo.append(sc)
         else:
@@ -104,7 +113,7 @@ def run_sweep(scenarios, compute, out_dir, *, scheduler=None, n_workers: int | N
                unit="scenario")
     try:
         for sc, res in _submit_all(todo, compute, scheduler, n_workers):
-            cache.put(scenario_label(sc), content_key(sc), res)
+            cache.put(scenario_label(sc), _key(sc), res)
             results[sc] = res
             bar.update(1)
     finally:

@@ -1,0 +1,200 @@
+"""End-to-end contrast scenarios: series -> modes -> AO residuals -> contrast map.
+
+A :class:`ContrastScenario` is a frozen, content-hashable description of one curve of the
+paper's Figures 10, 12 and 13 (series, controller, loop rates, WFS sampling, magnitude
+grid); :func:`compute_contrast` evaluates it through the stage APIs only, with the
+expensive products (PCA of the series, coronagraph sensitivities) cached on disk by
+content. It is a pure function of the scenario and the configuration, so sweeps give the
+same numbers serially, in local processes or on a Dask cluster.
+
+Choices where the paper is silent (each a field of the scenario):
+
+* ``wfs="zernike"``: the WFS noise propagation diag((G^T G)^-1) of a linear Zernike WFS
+  looking at the apodized pupil (the paper's Fig. 17 set-up); ``"ideal"`` gives the
+  beta = 1 reference.
+* ``n_sensitivity_modes``: modes entering the long-exposure formula; default the larger of
+  10 and the number of controlled modes (the paper uses 10 for B: < 1 % error).
+* ``sensitivity="model"``: the package's compact APLC with its default apodizer;
+  ``"table1"`` uses the paper's Table 1 per-mode |dE|^2 (flat over the dark hole) for a
+  paper-calibrated contrast scale.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..defaults import CONTROLLED_MODES, Config
+from ..errors import InputError, check_choice
+from .maps import contrast_map, modal_variances
+from .products import ContrastMap
+
+__all__ = ["ContrastScenario", "SweepTask", "default_magnitudes", "compute_contrast",
+           "map_to_arrays", "map_from_arrays", "scenario_sweep_compute", "CONTROLLERS"]
+
+CONTROLLERS = ("open", "integrator", "predictive", "lqg")
+
+
+def default_magnitudes(config: Config = Config()) -> tuple:
+    lp = config.loop
+    n = int(round((lp.magnitude_max - lp.magnitude_min) / lp.magnitude_step)) + 1
+    return tuple(float(m) for m in lp.magnitude_min + lp.magnitude_step * np.arange(n))
+
+
+@dataclass(frozen=True)
+class ContrastScenario:
+    """One post-AO contrast curve."""
+
+    series: str = "B"
+    controller: str = "integrator"
+    rates_hz: tuple = (100.0, 1000.0)
+    n_pix: int = 64
+    magnitudes: tuple = ()
+    n_controlled: int | None = None
+    n_sensitivity_modes: int | None = None
+    wfs: str = "zernike"
+    sensitivity: str = "model"
+    seed: int = 0
+    rms_scale: float = 1.0
+
+    def __post_init__(self):
+        check_choice("controller", self.controller, CONTROLLERS)
+        check_choice("wfs", self.wfs, ("zernike", "ideal"))
+        check_choice("sensitivity", self.sensitivity, ("model", "table1"))
+        if not self.rates_hz or any(r <= 0 for r in self.rates_hz):
+            raise InputError(f"rates_hz = {self.rates_hz!r} must be positive loop rates")
+        object.__setattr__(self, "rates_hz", tuple(float(r) for r in self.rates_hz))
+        object.__setattr__(self, "magnitudes", tuple(float(m) for m in self.magnitudes))
+
+    def controlled(self) -> int:
+        if self.n_controlled is not None:
+            return int(self.n_controlled)
+        return CONTROLLED_MODES.get(self.series, 10)
+
+    def sensitivity_modes(self) -> int:
+        if self.n_sensitivity_modes is not None:
+            return int(self.n_sensitivity_modes)
+        return max(10, self.controlled())
+
+    def label(self) -> str:
+        rates = "+".join(f"{r:g}" for r in self.rates_hz)
+        return f"{self.series}-{self.controller}-{rates}Hz-{self.n_pix}px"
+
+
+def _apodizer(config: Config, n_pixels: int):
+    from ..coronagraph.apodizer import default_apodizer
+    return default_apodizer(n_pixels)
+
+
+def _sensitivity(scenario: ContrastScenario, basis, config: Config, cache_dir):
+    from ..coronagraph.products import from_table1
+    from ..coronagraph.sensitivity import compute_sensitivity
+    from ..wavefront import make_luvoir_a_pupil
+    n = basis.modes.shape[-1]
+    pupil = make_luvoir_a_pupil(n)
+    n_sens = min(scenario.sensitivity_modes(), basis.n_modes)
+    sens = compute_sensitivity(pupil, basis.modes[:n_sens], _apodizer(config, n),
+                               config.coronagraph, cache_dir=cache_dir,
+                               label=f"APLC {scenario.series}")
+    if scenario.sensitivity == "table1":
+        if scenario.series not in ("A", "B", "C"):
+            raise InputError("sensitivity='table1' exists for series A, B and C only")
+        sens = from_table1(scenario.series, sens.truncate(10))
+    return pupil, sens
+
+
+def _residual_variances(scenario, basis, psd, pupil, config, magnitudes):
+    """(n_mag, n_controlled) AO residuals, per-magnitude rate and WFS model report."""
+    n_ctrl = min(scenario.controlled(), psd.n_modes)
+    ol = psd.variance_m2()
+    if scenario.controller == "open" or n_ctrl == 0:
+        return (np.broadcast_to(ol[:n_ctrl], (magnitudes.size, n_ctrl)).copy(),
+                np.zeros(magnitudes.size), np.ones(n_ctrl))
+    from ..ao.model import best_rate_residuals, ideal_wfs, zernike_wfs
+    if scenario.wfs == "ideal":
+        noise = ideal_wfs(n_ctrl, scenario.n_pix, config.wfs)
+    else:
+        mask = basis.mask
+        trans = np.where(mask, pupil.transmission, 0.0)
+        noise = zernike_wfs(basis.modes[:n_ctrl], mask, trans, scenario.n_pix,
+                            apodizer=_apodizer(config, mask.shape[0]), wfs=config.wfs)
+    res = best_rate_residuals(psd.truncate(n_ctrl), magnitudes, scenario.rates_hz,
+                              scenario.controller, noise, config.loop,
+                              telescope=config.telescope, wfs=config.wfs, seed=scenario.seed)
+    return res.residual_variance_m2, res.rate_hz, res.noise_ratio_to_ideal
+
+
+def compute_contrast(scenario: ContrastScenario, config: Config = Config(),
+                     cache_dir=None) -> ContrastMap:
+    """Evaluate one scenario (paper section 4.2) -> :class:`ContrastMap`.
+
+    The map's metadata records the scenario, the best loop rate at each magnitude, the
+    per-mode open-loop and residual RMS, and the WFS noise ratio to the ideal sensor.
+    """
+    from ..wavefront import series_modes
+    mags = np.asarray(scenario.magnitudes or default_magnitudes(config), float)
+    n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
+    basis, psd = series_modes(scenario.series, config, seed=scenario.seed,
+                              n_modes=max(config.series.n_modes, n_needed),
+                              rms_scale=scenario.rms_scale, cache_dir=cache_dir)
+    pupil, sens = _sensitivity(scenario, basis, config, cache_dir)
+    res_var, rates, ratio = _residual_variances(scenario, basis, psd, pupil, config, mags)
+    n_ctrl = res_var.shape[1]
+    var = modal_variances(res_var, psd.variance_m2(), sens.n_modes, n_ctrl)
+    meta = {"scenario": dataclasses.asdict(scenario), "best_rate_hz": rates.tolist(),
+            "open_loop_rms_pm": (np.sqrt(psd.variance_m2()[:n_ctrl]) * 1e12).tolist(),
+            "total_open_loop_rms_pm": float(np.sqrt(psd.variance_m2().sum()) * 1e12),
+            "residual_total_rms_pm": (np.sqrt(res_var.sum(axis=1)
+                                              + psd.variance_m2()[n_ctrl:].sum()) * 1e12
+                                      ).tolist(),
+            "noise_ratio_to_ideal": np.asarray(ratio).tolist()}
+    return contrast_map(sens, mags, var, label=scenario.label(), metadata=meta)
+
+
+# ----------------------------------------------------------------------------- sweeps
+_MAP_ARRAYS = ("separation_lod", "magnitudes", "raw_contrast", "static_contrast",
+               "core_throughput", "core_area_lod2", "dark_hole_mean")
+
+
+def map_to_arrays(cmap: ContrastMap) -> dict:
+    """A ContrastMap as a dict of arrays (NPZ-safe; metadata as JSON text)."""
+    import json
+    out = {k: np.asarray(getattr(cmap, k)) for k in _MAP_ARRAYS}
+    out["scalars"] = np.array([cmap.wavelength_m, cmap.diameter_m,
+                               np.nan if cmap.static_dark_hole_mean is None
+                               else cmap.static_dark_hole_mean])
+    out["label"] = np.array(cmap.label)
+    out["metadata_json"] = np.array(json.dumps(cmap.metadata, default=str))
+    return out
+
+
+def map_from_arrays(arrays: dict) -> ContrastMap:
+    import json
+    wl, diam, static_dh = (float(v) for v in arrays["scalars"])
+    return ContrastMap(**{k: np.asarray(arrays[k]) for k in _MAP_ARRAYS if k != "dark_hole_mean"},
+                       wavelength_m=wl, diameter_m=diam, label=str(arrays["label"]),
+                       metadata=json.loads(str(arrays["metadata_json"])),
+                       dark_hole_mean=np.asarray(arrays["dark_hole_mean"]),
+                       static_dark_hole_mean=static_dh)
+
+
+@dataclass(frozen=True)
+class SweepTask:
+    """A scenario with the configuration and cache directory it runs with (picklable)."""
+
+    scenario: ContrastScenario
+    config: Config
+    cache_dir: str | None = None
+
+    def label(self) -> str:
+        return self.scenario.label()
+
+    def cache_key(self) -> str:
+        from .._io import content_key
+        return content_key(self.scenario, self.config)   # the cache folder does not matter
+
+
+def scenario_sweep_compute(task: SweepTask) -> dict:
+    """Module-level (picklable) sweep function: one task -> map arrays."""
+    return map_to_arrays(compute_contrast(task.scenario, task.config, task.cache_dir))
