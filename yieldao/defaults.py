@@ -176,6 +176,53 @@ class YieldParams:
     telescope_diameter_m: float = 15.0
     iwa_lod: float = 3.5
     owa_lod: float = 12.0
+    # --- yield engine (yieldao.yields); [S14] sec. 2-3, [S19] Table 3 unless stated
+    #: Photon collecting area of LUVOIR-A [L19] (~135 m^2); also sets the unocculted
+    #: PSF peak, A / D^2 of the total energy per (lambda/D)^2 (Fraunhofer).
+    collecting_area_m2: float = 135.0
+    #: Photon flux density of a V = 0 star at 550 nm [ph m^-2 s^-1 nm^-1] ([P22] Table 2).
+    vega_photon_flux_ph_m2_s_nm: float = 1.0e8
+    #: End-to-end optical throughput excluding the coronagraph core throughput and QE
+    #: (LUVOIR-A ECLIPS-like coatings, [L19]).
+    optics_throughput: float = 0.35
+    #: Detector (EMCCD, photon counting) [S19]: QE, dark, clock-induced charge, read noise.
+    quantum_efficiency: float = 0.9
+    dark_current_e_pix_s: float = 3.0e-5
+    cic_e_pix_frame: float = 1.3e-3
+    read_noise_e_pix: float = 0.0
+    frame_time_s: float = 1000.0
+    #: Detector pixels per (lambda/D)^2 of photometric core: Nyquist imaging (0.5 lambda/D
+    #: pixels) for detection; IFS with Nyquist lenslets and 2 pixels per spectral element
+    #: per lenslet for characterisation (choice, after [S19] sec. 2).
+    detection_pixels_per_lod2: float = 4.0
+    characterisation_pixels_per_lod2: float = 8.0
+    #: Fraction of the off-axis PSF energy inside the photometric core (Airy, r = 0.7 l/D);
+    #: extended-source (sky) throughput = core throughput / this fraction [S14] sec. 2.2.
+    core_energy_fraction: float = 0.68
+    #: V surface brightness of 1 zodi of exozodi at the EEID of a solar twin [mag/arcsec^2]
+    #: [S14] eq. 8; absolute V magnitude and Teff of the Sun.
+    exozodi_mag_arcsec2_per_zodi: float = 22.0
+    sun_abs_v_mag: float = 4.83
+    sun_teff_k: float = 5778.0
+    #: The noise-floor fractions are 5-sigma values ([P22] sec. 4.3): sigma = f C / 5.
+    noise_floor_sigma: float = 5.0
+    #: Dynamic contrast scales as (lambda_ref / lambda)^this at another wavelength (the
+    #: phase of a fixed OPD goes as 1/lambda); the static part is kept in lambda/D.
+    dynamic_contrast_lambda_power: float = 2.0
+    #: Overheads per observation: fixed (slew, settle, dark-hole touch-up) and a
+    #: multiplicative factor on the exposure (wavefront control) [S19] sec. 2.
+    overhead_fixed_s: float = 3600.0
+    overhead_multiplier: float = 1.1
+    #: Per-visit exposure grid of the completeness curves [s] (log-spaced, up to the
+    #: maximum single observation).
+    time_grid_min_s: float = 10.0
+    time_grid_points: int = 64
+    #: Total time allowed on one star (detections + characterisation) [s]; inf = no cap.
+    max_time_per_star_s: float = float("inf")
+    #: Exclude stars with a known companion closer than this [arcsec] ([S19], [L19]).
+    exclude_binaries_within_arcsec: float = 10.0
+    #: Seed of the Monte Carlo planet population.
+    seed: int = 20220613
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,313 @@
+"""Detection completeness vs exposure time, and each star's yield-vs-time curve.
+
+Completeness (Brown 2005; AYO, Stark et al. 2014 sec. 3, Stark et al. 2015) is the
+fraction of a star's Monte Carlo EECs that a single visit of exposure t would detect at
+S/N 7: inside the detection IWA-OWA and with an exposure time (see
+:func:`yieldao.yields.photometry.exposure_time_s`) <= t. It rises monotonically with t
+and saturates, as t -> inf, at the *geometric* completeness: the fraction in the field of
+view and above the noise floor.
+
+The contrast-independent part of every planet's photometry is computed once
+(:func:`planet_photometry`); a scenario then only supplies the raw contrast seen by each
+star (:func:`contrast_profiles`), so the LGS magnitude sweep is cheap.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..contrast.products import ContrastMap
+from ..defaults import YieldParams
+from ..errors import InputError, check_in_range
+from .catalog import StarCatalog
+from .photometry import (Band, characterisation_band, count_rates, detection_band,
+                         exozodi_factor, photon_color_factor, star_photon_flux,
+                         validate_params)
+from .population import EECPopulation, draw_eec_population
+
+__all__ = ["PlanetPhotometry", "ContrastProfiles", "CompletenessCurves", "planet_photometry",
+           "contrast_profiles", "completeness_curves", "time_grid_s", "field_of_view_arcsec"]
+
+
+def time_grid_s(p: YieldParams) -> np.ndarray:
+    """Per-visit exposure grid: log-spaced from ``time_grid_min_s`` to the maximum single
+    observation (two months, [P22] sec. 4.3)."""
+    return np.geomspace(p.time_grid_min_s, p.max_single_observation_s, p.time_grid_points)
+
+
+def field_of_view_arcsec(p: YieldParams) -> tuple:
+    """Detection IWA and OWA in arcsec."""
+    lod = detection_band(p).lod_arcsec(p.telescope_diameter_m)
+    return p.iwa_lod * lod, p.owa_lod * lod
+
+
+@dataclass(frozen=True)
+class _BandTerms:
+    """Per-planet count-rate terms of one band, linear in the raw contrast C:
+    CR_p, CR_b = b0 + leak C, CR_nf = nf f C; ``usable`` marks planets in the band's
+    IWA-OWA; ``i0``/``w`` interpolate the map's separation grid."""
+
+    cr_p: np.ndarray
+    b0: np.ndarray
+    leak: np.ndarray
+    nf: np.ndarray
+    usable: np.ndarray
+    i0: np.ndarray
+    w: np.ndarray
+    snr: float
+
+
+@dataclass(frozen=True)
+class PlanetPhotometry:
+    """Contrast-independent photometry of every kept planet, detection and characterisation."""
+
+    n_stars: int
+    n_per_star: int
+    star_index: np.ndarray
+    detection: _BandTerms
+    characterisation: _BandTerms
+    separation_lod: np.ndarray      # the contrast map's grid
+    map_wavelength_m: float
+
+
+@dataclass(frozen=True)
+class ContrastProfiles:
+    """Log raw contrast seen by each star at the detection and characterisation bands.
+
+    ``log_detection`` / ``log_characterisation`` are (n_profiles, n_sep) on the map's
+    separation grid in lambda/D *of that band*; star s uses row ``profile_of_star[s]``.
+    """
+
+    log_detection: np.ndarray
+    log_characterisation: np.ndarray
+    profile_of_star: np.ndarray
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class CompletenessCurves:
+    """Yield-vs-time curves of every star for one scenario and noise-floor fraction.
+
+    Attributes
+    ----------
+    time_grid_s : (K,)
+        Exposure per detection visit.
+    completeness : (n_stars, K)
+        Single-visit detection completeness at each exposure.
+    geometric_completeness : (n_stars,)
+        Fraction of the EECs in the IWA-OWA and above the noise floor (the t -> inf limit).
+    char_time_s : (n_stars, K)
+        Expected characterisation time (overheads included) for the EECs detected at
+        that exposure: eta x sum over detected, characterisable planets / n_per_star.
+    cost_s : (n_stars, K)
+        Total time on the star: n_visits (m t + t_fixed) + char_time_s.
+    expected_eecs : (n_stars, K)
+        eta_earth x completeness.
+    """
+
+    time_grid_s: np.ndarray
+    completeness: np.ndarray
+    geometric_completeness: np.ndarray
+    char_time_s: np.ndarray
+    cost_s: np.ndarray
+    expected_eecs: np.ndarray
+    n_visits: int
+    eta_earth: float
+    floor_fraction: float
+    label: str = ""
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def n_stars(self) -> int:
+        return int(self.completeness.shape[0])
+
+
+def _check_map(cmap: ContrastMap, p: YieldParams) -> None:
+    if not isinstance(cmap, ContrastMap):
+        raise InputError(f"contrast map must be a ContrastMap, got {type(cmap).__name__}")
+    if abs(cmap.diameter_m - p.telescope_diameter_m) > 1e-3 * p.telescope_diameter_m:
+        raise InputError(f"ContrastMap.diameter_m = {cmap.diameter_m} differs from "
+                         f"yields.telescope_diameter_m = {p.telescope_diameter_m}")
+    if abs(cmap.wavelength_m - p.detection_wavelength_m) > 1e-3 * p.detection_wavelength_m:
+        raise InputError(f"ContrastMap.wavelength_m = {cmap.wavelength_m} differs from the "
+                         f"detection wavelength {p.detection_wavelength_m}")
+    s = cmap.separation_lod
+    if s[0] > p.iwa_lod + 1e-9 or s[-1] < p.owa_lod - 1e-9:
+        raise InputError(f"ContrastMap separations [{s[0]:g}, {s[-1]:g}] lambda/D must cover "
+                         f"the working angles [{p.iwa_lod:g}, {p.owa_lod:g}]")
+    for name in ("core_throughput", "core_area_lod2", "static_contrast"):
+        arr = getattr(cmap, name)
+        if np.any(arr <= 0):
+            raise InputError(f"ContrastMap.{name} must be > 0 at every separation")
+    if np.any(cmap.core_throughput > 1):
+        raise InputError("ContrastMap.core_throughput must be <= 1")
+
+
+def _band_terms(band: Band, catalog: StarCatalog, pop: EECPopulation, cmap: ContrastMap,
+                p: YieldParams) -> _BandTerms:
+    s = pop.star_index
+    lod = band.lod_arcsec(p.telescope_diameter_m)
+    sep_lod = pop.separation_arcsec / lod
+    usable = (sep_lod >= band.iwa_lod) & (sep_lod <= band.owa_lod)
+    grid = cmap.separation_lod
+    x = np.clip(sep_lod, grid[0], grid[-1])
+    i1 = np.clip(np.searchsorted(grid, x), 1, grid.size - 1)
+    i0 = i1 - 1
+    w = (x - grid[i0]) / (grid[i1] - grid[i0])
+    thr = (1 - w) * cmap.core_throughput[i0] + w * cmap.core_throughput[i1]
+    area = (1 - w) * cmap.core_area_lod2[i0] + w * cmap.core_area_lod2[i1]
+    star_flux = star_photon_flux(catalog.v_mag, catalog.teff_k, band.wavelength_m, p)[s]
+    ez = exozodi_factor(catalog.abs_v_mag[s], pop.semi_major_axis_au,
+                        photon_color_factor(band.wavelength_m, catalog.teff_k)[s], p)
+    zodi_color = float(photon_color_factor(band.wavelength_m, p.sun_teff_k))
+    # Evaluate once with C = 0 and C = 1 to split the rates into their C-linear parts.
+    kw = dict(star_flux=star_flux, flux_ratio=pop.flux_ratio, core_throughput=thr,
+              core_area_lod2=area, exozodi_factor=ez, zodi_color=zodi_color, band=band, p=p)
+    cr_p, b0, _ = count_rates(raw_contrast=0.0, floor_fraction=1.0, **kw)
+    _, b1, nf = count_rates(raw_contrast=1.0, floor_fraction=1.0, **kw)
+    return _BandTerms(cr_p=cr_p, b0=b0, leak=b1 - b0, nf=nf, usable=usable,
+                      i0=i0.astype(np.int32), w=w, snr=float(band.snr))
+
+
+def planet_photometry(catalog: StarCatalog, cmap: ContrastMap, p: YieldParams = YieldParams(),
+                      population: EECPopulation | None = None) -> PlanetPhotometry:
+    """Draw (or take) the EEC population and precompute its contrast-independent photometry.
+
+    The map supplies the core throughput and core area vs separation (achromatic in
+    lambda/D: the characterisation band reads them at separation / (950 nm / D)).
+    """
+    validate_params(p)
+    _check_map(cmap, p)
+    if population is None:
+        population = draw_eec_population(catalog, p, field_arcsec=field_of_view_arcsec(p))
+    if population.n_stars != len(catalog):
+        raise InputError(f"population has {population.n_stars} stars, catalogue "
+                         f"{len(catalog)}")
+    det = _band_terms(detection_band(p), catalog, population, cmap, p)
+    char = _band_terms(characterisation_band(p), catalog, population, cmap, p)
+    return PlanetPhotometry(n_stars=len(catalog), n_per_star=population.n_per_star,
+                            star_index=population.star_index, detection=det,
+                            characterisation=char, separation_lod=cmap.separation_lod,
+                            map_wavelength_m=cmap.wavelength_m)
+
+
+def contrast_profiles(cmap: ContrastMap, n_stars: int, magnitude=None, *,
+                      static: bool = False, p: YieldParams = YieldParams(),
+                      label: str = "") -> ContrastProfiles:
+    """Raw contrast seen by each star for one scenario.
+
+    Parameters
+    ----------
+    cmap : ContrastMap
+    n_stars : int
+    magnitude : float or (n_stars,) array, optional
+        Guide-star V magnitude: one value for all targets (LGS) or each star's own V
+        (NGS). Values outside the map's magnitude grid are an error; clip them first.
+    static : bool
+        Use the static contrast |E0|^2 only (perfectly stable telescope).
+
+    Notes
+    -----
+    At the characterisation wavelength lambda_c the static contrast is kept as a
+    function of separation in lambda/D (the coronagraph design scales with lambda) and
+    the dynamic part raw - static is scaled by (lambda_map / lambda_c)^k, k =
+    ``dynamic_contrast_lambda_power`` = 2: a fixed OPD gives a phase ~ 1/lambda and an
+    intensity ~ phase^2.
+    """
+    grid = cmap.separation_lod
+    if static:
+        raw = cmap.static_contrast[None, :]
+        prof = np.zeros(n_stars, dtype=np.int64)
+    else:
+        if magnitude is None:
+            raise InputError("contrast_profiles: give a magnitude or static=True")
+        mag = np.asarray(magnitude, dtype=float)
+        if mag.ndim == 0:
+            raw = cmap.contrast_at(mag[None, None], grid[None, :])
+            prof = np.zeros(n_stars, dtype=np.int64)
+        else:
+            if mag.shape != (n_stars,):
+                raise InputError(f"magnitude must be a scalar or shape ({n_stars},), got "
+                                 f"{mag.shape}")
+            uniq, prof = np.unique(mag, return_inverse=True)
+            raw = cmap.contrast_at(uniq[:, None], grid[None, :])
+    ratio = (p.detection_wavelength_m / p.characterisation_wavelength_m) \
+        ** p.dynamic_contrast_lambda_power
+    dyn = np.clip(raw - cmap.static_contrast[None, :], 0.0, None)
+    raw_char = cmap.static_contrast[None, :] + ratio * dyn
+    return ContrastProfiles(log_detection=np.log(raw), log_characterisation=np.log(raw_char),
+                            profile_of_star=np.asarray(prof, dtype=np.int64).ravel(),
+                            label=label)
+
+
+def _times(terms: _BandTerms, logc: np.ndarray, prof_planet: np.ndarray,
+           floor_fraction: float) -> np.ndarray:
+    lc = (1 - terms.w) * logc[prof_planet, terms.i0] + terms.w * logc[prof_planet,
+                                                                      terms.i0 + 1]
+    c = np.exp(lc)
+    s2 = terms.snr ** 2
+    cf = terms.nf * floor_fraction * c
+    den = terms.cr_p ** 2 - s2 * cf ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = s2 * (terms.cr_p + 2 * (terms.b0 + terms.leak * c)) / den
+    return np.where(terms.usable & (den > 0), t, np.inf)
+
+
+def planet_times_s(phot: PlanetPhotometry, contrast: ContrastProfiles, floor_fraction: float):
+    """Detection and characterisation exposure times [s] of every kept planet."""
+    check_in_range("floor_fraction", floor_fraction, 0.0, None)
+    prof = contrast.profile_of_star[phot.star_index]
+    t_det = _times(phot.detection, contrast.log_detection, prof, floor_fraction)
+    t_char = _times(phot.characterisation, contrast.log_characterisation, prof,
+                    floor_fraction)
+    return t_det, t_char
+
+
+def completeness_curves(phot: PlanetPhotometry, contrast: ContrastProfiles,
+                        floor_fraction: float, p: YieldParams = YieldParams(),
+                        label: str = "") -> CompletenessCurves:
+    """Completeness, characterisation time and total cost vs per-visit exposure.
+
+    Parameters
+    ----------
+    phot : PlanetPhotometry
+    contrast : ContrastProfiles
+    floor_fraction : float
+        The 5-sigma noise floor as a fraction of the raw contrast ([P22] sec. 4.3: 1/2 or
+        1/10); any value >= 0 (0 = no floor).
+    p : YieldParams
+
+    Notes
+    -----
+    Costs follow AYO ([S14] sec. 3; [S15]) with the paper's mission rules: each observed
+    star gets ``min_visits`` visits of equal exposure t, each charged m t + t_fixed
+    (``overhead_multiplier``, ``overhead_fixed_s``); the yield counts single-visit
+    detections (the revisits serve orbit determination, [P22] sec. 4.3 -- no revisit
+    completeness gain is credited, a conservative choice). Every detected EEC that can
+    be characterised (inside the 950 nm IWA-OWA, above the floor, t_char <= 2 months)
+    is charged m t_char + t_fixed, weighted by eta_earth.
+    """
+    tg = time_grid_s(p)
+    k = tg.size
+    t_det, t_char = planet_times_s(phot, contrast, floor_fraction)
+    n, npl = phot.n_stars, phot.n_per_star
+    star = phot.star_index
+    finite = np.isfinite(t_det)
+    geometric = np.bincount(star[finite], minlength=n) / npl
+    b = np.searchsorted(tg, t_det, side="left")  # detected at grid k  <=>  k >= b
+    key = star * (k + 1) + b
+    counts = np.bincount(key, minlength=n * (k + 1)).reshape(n, k + 1)
+    compl = np.cumsum(counts, axis=1)[:, :k] / npl
+    charge = np.where(np.isfinite(t_char) & (t_char <= p.max_single_observation_s),
+                      p.overhead_multiplier * t_char + p.overhead_fixed_s, 0.0)
+    csum = np.bincount(key, weights=charge, minlength=n * (k + 1)).reshape(n, k + 1)
+    char = p.eta_earth * np.cumsum(csum, axis=1)[:, :k] / npl
+    visits = p.min_visits * (p.overhead_multiplier * tg + p.overhead_fixed_s)
+    cost = visits[None, :] + char
+    return CompletenessCurves(time_grid_s=tg, completeness=compl,
+                              geometric_completeness=geometric, char_time_s=char,
+                              cost_s=cost, expected_eecs=p.eta_earth * compl,
+                              n_visits=int(p.min_visits), eta_earth=float(p.eta_earth),
+                              floor_fraction=float(floor_fraction),
+                              label=label or contrast.label)

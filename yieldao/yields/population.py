@@ -1,0 +1,130 @@
+"""Exo-Earth candidate (EEC) population: Monte Carlo planets around each star.
+
+EEC definition of the LUVOIR/HabEx reports as used by AYO (Stark et al. 2014, ApJ 795,
+122; Stark et al. 2015, ApJ 808, 149; Stark et al. 2019, JATIS 5, 024009) and adopted by
+the paper (section 4.3, ``subsec:yield_performance``): circular orbits with semi-major axis
+a in [0.95, 1.67] AU x sqrt(L / L_sun), planet radius in [0.8 a_EE^-1/2, 1.4] R_earth
+(a_EE = a / sqrt(L) the Earth-equivalent semi-major axis), geometric albedo 0.2 at all
+wavelengths, Lambert phase function, isotropic orbit orientations.
+
+Where the definitions are silent we choose (documented, parameters of the draw): a and R
+are drawn log-uniformly (occurrence rates are densities per log a and log R, the SAG13
+convention) and the orbital phase uniformly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..defaults import (ARCSEC_PER_RAD, AU_M, EARTH_RADIUS_M, PARSEC_M, YieldParams)
+from ..errors import InputError, check_integer
+from .catalog import StarCatalog
+
+__all__ = ["EECPopulation", "draw_eec_population", "lambert_phase", "planet_flux_ratio"]
+
+
+def lambert_phase(phase_angle_rad) -> np.ndarray:
+    """Lambert-sphere phase function Phi(beta) = [sin b + (pi - b) cos b] / pi.
+
+    Phi(0) = 1 (full phase), Phi(pi/2) = 1/pi (quadrature), Phi(pi) = 0.
+    """
+    b = np.asarray(phase_angle_rad, dtype=float)
+    return (np.sin(b) + (np.pi - b) * np.cos(b)) / np.pi
+
+
+def planet_flux_ratio(albedo, radius_m, orbital_distance_m, phase_angle_rad) -> np.ndarray:
+    """Reflected-light planet-to-star flux ratio A_g Phi(beta) (R_p / r)^2 ([S14] eq. 2)."""
+    return (np.asarray(albedo) * lambert_phase(phase_angle_rad)
+            * (np.asarray(radius_m) / np.asarray(orbital_distance_m)) ** 2)
+
+
+@dataclass(frozen=True)
+class EECPopulation:
+    """Monte Carlo EECs, ``n_per_star`` drawn around each star.
+
+    Only the planets kept by the draw's field-of-view cut are stored (flattened, grouped
+    by star); completeness fractions are always counted over ``n_per_star``. Separations
+    are projected on the sky; flux ratios are wavelength independent (grey albedo).
+    """
+
+    n_per_star: int
+    n_stars: int
+    star_index: np.ndarray          # (n_kept,) int64, non-decreasing
+    semi_major_axis_au: np.ndarray  # (n_kept,)
+    radius_rearth: np.ndarray
+    phase_angle_rad: np.ndarray
+    separation_arcsec: np.ndarray
+    flux_ratio: np.ndarray
+    seed: int
+
+    def __len__(self) -> int:
+        return int(self.star_index.size)
+
+
+_CHUNK_STARS = 128  # fixed, so that a seed always gives the same planets
+
+
+def draw_eec_population(catalog: StarCatalog, params: YieldParams = YieldParams(),
+                        n_per_star: int | None = None, seed: int | None = None,
+                        field_arcsec=(0.0, np.inf)) -> EECPopulation:
+    """Draw EECs around every star of ``catalog`` with a seeded generator.
+
+    Parameters
+    ----------
+    catalog : StarCatalog
+    params : YieldParams
+        ``hz_inner_au``, ``hz_outer_au``, ``radius_min_coeff_rearth``,
+        ``radius_max_rearth``, ``geometric_albedo``; ``n_planets_per_star`` and ``seed``
+        unless given here.
+    n_per_star : int, optional
+    seed : int, optional
+    field_arcsec : (float, float)
+        Keep only planets whose projected separation lies in [inner, outer] arcsec
+        (the detection IWA-OWA): the others can never be detected, so storing them
+        would only cost memory. Completeness stays normalised by ``n_per_star``.
+
+    Notes
+    -----
+    Isotropic orientation: cos i uniform in [0, 1]; orbital phase theta uniform. For a
+    circular orbit of radius a the projected separation is
+    a sqrt(cos^2 theta + sin^2 theta cos^2 i) and the phase angle beta obeys
+    cos beta = sin theta sin i.
+    """
+    n = check_integer("n_per_star", params.n_planets_per_star if n_per_star is None
+                      else n_per_star, 1, 10_000_000)
+    seed = params.seed if seed is None else seed
+    if not (0 < params.hz_inner_au < params.hz_outer_au):
+        raise InputError(f"hz_inner_au, hz_outer_au = {params.hz_inner_au}, "
+                         f"{params.hz_outer_au}: need 0 < inner < outer")
+    if params.radius_min_coeff_rearth / np.sqrt(params.hz_inner_au) >= params.radius_max_rearth:
+        raise InputError("radius_min_coeff_rearth / sqrt(hz_inner_au) must stay below "
+                         f"radius_max_rearth = {params.radius_max_rearth}")
+    lo, hi = field_arcsec
+    rng = np.random.default_rng(seed)
+    parts = []
+    for start in range(0, len(catalog), _CHUNK_STARS):
+        stars = np.arange(start, min(start + _CHUNK_STARS, len(catalog)))
+        size = (stars.size, n)
+        a_ee = np.exp(rng.uniform(np.log(params.hz_inner_au), np.log(params.hz_outer_au),
+                                  size))
+        r_min = params.radius_min_coeff_rearth / np.sqrt(a_ee)
+        radius = np.exp(rng.uniform(np.log(r_min), np.log(params.radius_max_rearth)))
+        cos_i = rng.uniform(0.0, 1.0, size)
+        theta = rng.uniform(0.0, 2 * np.pi, size)
+        a_au = a_ee * np.sqrt(catalog.lbol_lsun[stars])[:, None]
+        proj = np.sqrt(np.cos(theta) ** 2 + (np.sin(theta) * cos_i) ** 2)
+        sep = (a_au * proj * AU_M / (catalog.distance_pc[stars][:, None] * PARSEC_M)
+               * ARCSEC_PER_RAD)
+        keep = (sep >= lo) & (sep <= hi)
+        si, _ = np.nonzero(keep)
+        a_k, th_k, ci_k = a_au[keep], theta[keep], cos_i[keep]
+        beta = np.arccos(np.clip(np.sin(th_k) * np.sqrt(1.0 - ci_k ** 2), -1.0, 1.0))
+        fr = planet_flux_ratio(params.geometric_albedo, radius[keep] * EARTH_RADIUS_M,
+                               a_k * AU_M, beta)
+        parts.append((stars[si], a_k, radius[keep], beta, sep[keep], fr))
+    cols = [np.concatenate(c) for c in zip(*parts)]
+    return EECPopulation(n_per_star=n, n_stars=len(catalog), star_index=cols[0].astype(np.int64),
+                         semi_major_axis_au=cols[1], radius_rearth=cols[2],
+                         phase_angle_rad=cols[3], separation_arcsec=cols[4],
+                         flux_ratio=cols[5], seed=int(seed))
