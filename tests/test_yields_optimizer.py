@@ -1,0 +1,94 @@
+"""Convex allocation: envelope, budget and caps, AYO's equal-marginal condition, vs SLSQP."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from yieldao import InputError
+from yieldao.defaults import SECONDS_PER_DAY, YieldParams
+from yieldao.yields.optimizer import (allocate, allocate_slsqp, concave_envelope,
+                                      interpolated_yield)
+
+from yields_helpers import smooth_curves
+
+
+def test_concave_envelope_is_above_points_with_decreasing_slopes():
+    rng = np.random.default_rng(0)
+    cost = np.cumsum(rng.uniform(0.1, 1.0, 60)) + 5.0  # fixed cost before the first point
+    val = np.maximum.accumulate(rng.uniform(0, 1, 60) ** 3)
+    v = concave_envelope(cost, val)
+    cx = np.r_[0.0, cost[v]]
+    vx = np.r_[0.0, val[v]]
+    slopes = np.diff(vx) / np.diff(cx)
+    assert np.all(np.diff(slopes) < 0)
+    assert np.all(np.interp(cost, cx, vx, right=vx[-1]) >= val - 1e-12)
+    assert val[v[-1]] == val.max()
+
+
+def test_allocation_respects_budget_and_per_star_caps():
+    cc = smooth_curves(40, points=120)
+    budget = 60 * SECONDS_PER_DAY
+    cap = 4 * SECONDS_PER_DAY
+    p = dataclasses.replace(YieldParams(), max_time_per_star_s=cap)
+    a = allocate(cc, p, budget_s=budget)
+    assert a.used_s <= budget * (1 + 1e-9)
+    assert np.all(a.total_time_s <= cap)
+    assert a.n_targets > 0
+    assert a.upper_bound_eecs >= a.yield_eecs > 0
+    assert a.gap_eecs / a.upper_bound_eecs < 0.02
+    uncapped = allocate(cc, YieldParams(), budget_s=budget)
+    assert uncapped.yield_eecs >= a.yield_eecs - 1e-12
+    assert np.isfinite(a.expected_eecs).all()
+
+
+def test_ayo_condition_equal_marginal_benefit_at_the_optimum():
+    cc = smooth_curves(30, points=400)
+    a = allocate(cc, YieldParams(), budget_s=80 * SECONDS_PER_DAY)
+    lam = a.marginal_eecs_per_s
+    assert lam > 0
+    obs = np.flatnonzero(a.observed)
+    assert obs.size >= 5
+    j = a.grid_index[obs]
+    inner = (j > 0) & (j < cc.time_grid_s.size - 1)
+    s, j = obs[inner], j[inner]
+    c, y = cc.cost_s, cc.expected_eecs
+    slope = (y[s, j + 1] - y[s, j - 1]) / (c[s, j + 1] - c[s, j - 1])
+    # every observed star sits where dC/dt equals the budget's shadow price
+    np.testing.assert_allclose(slope, lam, rtol=0.08)
+    # an unobserved star's best average rate from the origin is below the shadow price
+    unobs = np.flatnonzero(~a.observed)
+    if unobs.size:
+        assert np.max(y[unobs] / c[unobs]) <= lam * (1 + 1e-6)
+
+
+def test_convex_allocation_beats_or_matches_slsqp():
+    cc = smooth_curves(25, points=80, seed=5)
+    budget = 40 * SECONDS_PER_DAY
+    a = allocate(cc, YieldParams(), budget_s=budget)
+    t_sq, y_sq, _ = allocate_slsqp(cc, budget)
+    assert t_sq.sum() <= budget * (1 + 1e-6)
+    assert a.yield_eecs >= y_sq - 1e-9
+    assert a.upper_bound_eecs >= y_sq - 1e-9
+    assert interpolated_yield(cc, a.total_time_s).sum() == pytest.approx(a.yield_eecs)
+
+
+def test_impossible_budgets_are_clear_errors_and_no_target_gives_zero():
+    cc = smooth_curves(5, points=40)
+    with pytest.raises(InputError, match="cannot pay for a single target"):
+        allocate(cc, YieldParams(), budget_s=3600.0)
+    with pytest.raises(InputError, match="budget"):
+        allocate(cc, YieldParams(), budget_s=0.0)
+    with pytest.raises(InputError, match="budget"):
+        allocate(cc, YieldParams(), budget_s=float("nan"))
+    dark = dataclasses.replace(cc, expected_eecs=np.zeros_like(cc.expected_eecs),
+                               completeness=np.zeros_like(cc.completeness))
+    a = allocate(dark, YieldParams())
+    assert a.yield_eecs == 0.0 and a.n_targets == 0 and a.upper_bound_eecs == 0.0
+
+
+def test_clarabel_gives_the_same_bound_as_highs():
+    cc = smooth_curves(20, points=60, seed=2)
+    a = allocate(cc, YieldParams(), budget_s=30 * SECONDS_PER_DAY)
+    b = allocate(cc, YieldParams(), budget_s=30 * SECONDS_PER_DAY, solver="CLARABEL")
+    assert b.upper_bound_eecs == pytest.approx(a.upper_bound_eecs, rel=1e-5)
+    assert b.yield_eecs == pytest.approx(a.yield_eecs, rel=1e-3)

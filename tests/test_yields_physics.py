@@ -1,0 +1,127 @@
+"""Yield-engine physics: EEC flux ratios, exposure times and the noise floor, completeness."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from yieldao import InputError
+from yieldao.defaults import AU_M, EARTH_RADIUS_M, YieldParams
+from yieldao.yields.completeness import (completeness_curves, contrast_profiles,
+                                         field_of_view_arcsec,
+                                         planet_photometry, planet_times_s)
+from yieldao.yields.examples import example_contrast_map
+from yieldao.yields.photometry import (exozodi_factor, exposure_time_s, photon_color_factor)
+from yieldao.yields.population import draw_eec_population, lambert_phase, planet_flux_ratio
+
+from yields_helpers import small_catalog
+
+P = YieldParams(n_planets_per_star=3000)
+
+
+def test_lambert_phase_values():
+    assert lambert_phase(0.0) == pytest.approx(1.0)
+    assert lambert_phase(np.pi / 2) == pytest.approx(1 / np.pi)
+    assert lambert_phase(np.pi) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_earth_twin_flux_ratio_at_quadrature_is_1p2e10():
+    # A_g = 0.2, R_earth at 1 AU, Phi(90 deg) = 1/pi: 0.2/pi (R/AU)^2 = 1.155e-10.
+    fr = planet_flux_ratio(0.2, EARTH_RADIUS_M, AU_M, np.pi / 2)
+    assert fr == pytest.approx(1.2e-10, rel=0.05)
+
+
+def test_population_follows_eec_definition_and_seed():
+    cat = small_catalog(distance_pc=(10.0, 10.0), lbol=(1.0, 4.0))
+    pop = draw_eec_population(cat, P, seed=3)
+    a = pop.semi_major_axis_au
+    s = pop.star_index
+    sqrt_l = np.sqrt(cat.lbol_lsun)[s]
+    assert np.all(a >= 0.95 * sqrt_l - 1e-12) and np.all(a <= 1.67 * sqrt_l + 1e-12)
+    r_min = 0.8 / np.sqrt(a / sqrt_l)
+    assert np.all(pop.radius_rearth >= r_min - 1e-12) and np.all(pop.radius_rearth <= 1.4)
+    assert len(pop) == 2 * P.n_planets_per_star  # no field cut: all kept
+    # projected separation <= a / d, with equality for face-on phases
+    sep_max = a / cat.distance_pc[s]
+    assert np.all(pop.separation_arcsec <= sep_max * (1 + 1e-12))
+    # isotropic orbits: the mean of cos(beta) = sin(theta) sin(i) vanishes
+    assert abs(np.mean(np.cos(pop.phase_angle_rad))) < 0.03
+    again = draw_eec_population(cat, P, seed=3)
+    np.testing.assert_array_equal(pop.flux_ratio, again.flux_ratio)
+    other = draw_eec_population(cat, P, seed=4)
+    assert not np.array_equal(pop.flux_ratio, other.flux_ratio)
+
+
+def test_exposure_time_closed_form_and_infinite_below_floor():
+    cp, cb, snr = 2.0, 30.0, 7.0
+    assert exposure_time_s(cp, cb, 0.0, snr) == pytest.approx(snr ** 2 * (cp + 2 * cb) / cp ** 2)
+    floor_at_limit = cp / snr
+    assert np.isinf(exposure_time_s(cp, cb, floor_at_limit, snr))
+    assert np.isinf(exposure_time_s(cp, cb, 1.01 * floor_at_limit, snr))
+    assert np.isfinite(exposure_time_s(cp, cb, 0.99 * floor_at_limit, snr))
+    # longer near the floor than without it
+    assert exposure_time_s(cp, cb, 0.5 * floor_at_limit, snr) > exposure_time_s(cp, cb, 0, snr)
+
+
+def test_planets_below_the_contrast_proportional_floor_are_never_detected():
+    # The 5-sigma floor is f C: a planet needs flux ratio > S/N x f C / 5 at its separation.
+    cmap = example_contrast_map()
+    cat = small_catalog()
+    pop = draw_eec_population(cat, P, field_arcsec=field_of_view_arcsec(P))
+    phot = planet_photometry(cat, cmap, P, population=pop)
+    for f in (0.5, 0.1):
+        prof = contrast_profiles(cmap, len(cat), 5.0, p=P)
+        t_det, _ = planet_times_s(phot, prof, f)
+        det = phot.detection
+        c = np.exp((1 - det.w) * prof.log_detection[0, det.i0]
+                   + det.w * prof.log_detection[0, det.i0 + 1])
+        above = pop.flux_ratio > P.detection_snr * f * c / P.noise_floor_sigma
+        np.testing.assert_array_equal(np.isfinite(t_det), above & det.usable)
+        assert (~above).any() and above.any()
+
+
+def test_completeness_rises_with_time_and_saturates_at_geometric():
+    p = dataclasses.replace(P, max_single_observation_s=1e16, time_grid_points=120)
+    cmap = example_contrast_map()
+    cat = small_catalog()
+    phot = planet_photometry(cat, cmap, p)
+    for f in (0.1, 0.5):
+        cc = completeness_curves(phot, contrast_profiles(cmap, len(cat), static=True, p=p),
+                                 f, p)
+        assert np.all(np.diff(cc.completeness, axis=1) >= 0)
+        assert cc.completeness[:, 0] == pytest.approx(0.0, abs=1e-3)
+        np.testing.assert_allclose(cc.completeness[:, -1], cc.geometric_completeness,
+                                   atol=2e-3)
+        assert np.all(cc.geometric_completeness > 0.02)
+        assert np.all(np.diff(cc.cost_s, axis=1) > 0)
+
+
+def test_completeness_falls_with_floor_and_with_guide_star_magnitude():
+    cmap = example_contrast_map()
+    cat = small_catalog()
+    phot = planet_photometry(cat, cmap, P)
+    geo = [completeness_curves(phot, contrast_profiles(cmap, len(cat), m, p=P), f, P)
+           .completeness[:, -1].sum() for f in (0.1, 0.5) for m in (-4.0, 5.0, 11.0)]
+    assert geo[0] >= geo[1] >= geo[2] and geo[3] >= geo[4] >= geo[5]
+    assert geo[0] > geo[3] and geo[2] > geo[5]
+
+
+def test_exozodi_of_solar_twin_at_eeid_is_one_zodi_and_colours():
+    assert exozodi_factor(4.83, 1.0, 1.0, P) == pytest.approx(1.0)
+    assert exozodi_factor(4.83 + 2.5, 1.0, 1.0, P) == pytest.approx(0.1)
+    assert photon_color_factor(550e-9, 5778.0) == pytest.approx(1.0)
+    # a cool star is relatively brighter at 950 nm than a hot one
+    assert photon_color_factor(950e-9, 3500.0) > photon_color_factor(950e-9, 9000.0)
+
+
+def test_bad_contrast_map_and_params_are_input_errors():
+    cat = small_catalog()
+    narrow = example_contrast_map(separation_lod=np.linspace(4.0, 10.0, 13))
+    with pytest.raises(InputError, match="working angles"):
+        planet_photometry(cat, narrow, P)
+    with pytest.raises(InputError, match="overhead_multiplier"):
+        planet_photometry(cat, example_contrast_map(),
+                          dataclasses.replace(P, overhead_multiplier=0.5))
+    with pytest.raises(InputError, match="floor_fraction"):
+        cmap = example_contrast_map()
+        phot = planet_photometry(cat, cmap, P)
+        planet_times_s(phot, contrast_profiles(cmap, 4, static=True, p=P), -0.1)
