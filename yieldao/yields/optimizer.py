@@ -59,6 +59,7 @@ class Allocation:
     budget_s: float
     solve_time_s: float
     solver: str
+    n_visits: int = 0
 
     @property
     def observed(self) -> np.ndarray:
@@ -246,7 +247,7 @@ def _finish(curves, grid, env_time, bound, lam, budget, t0, solver) -> Allocatio
         char_time_s=pick(curves.char_time_s), envelope_time_s=env_time,
         yield_eecs=achieved, upper_bound_eecs=bound, gap_eecs=bound - achieved,
         marginal_eecs_per_s=lam, budget_s=budget, solve_time_s=time.perf_counter() - t0,
-        solver=solver)
+        solver=solver, n_visits=int(curves.n_visits))
 
 
 def interpolated_yield(curves: CompletenessCurves, time_s: np.ndarray) -> np.ndarray:

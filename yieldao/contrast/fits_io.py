@@ -1,0 +1,107 @@
+"""FITS file format of a :class:`~yieldao.contrast.products.ContrastMap` (self-describing).
+
+Layout
+------
+Primary HDU
+    Image ``raw_contrast`` (NAXIS1 = separation, NAXIS2 = magnitude), BUNIT = normalised
+    intensity (relative to the peak of the unocculted PSF, paper section 2.3). Header:
+    WAVELEN [m], DIAMETR [m], LABEL, YAO_VERS (package version), YAO_PROD = ContrastMap,
+    axis descriptions, and the map's metadata as JSON (long-string CONTINUE cards).
+``SEPARATION`` binary table
+    separation_lod [lambda/D], static_contrast, core_throughput, core_area_lod2
+    [(lambda/D)^2], with TUNITs.
+``MAGNITUDES`` binary table
+    magnitude [mag] (guide-star V magnitude).
+
+Written atomically (:func:`yieldao._io.atomic_path`). Reading checks the product tag,
+shapes and units, and raises :class:`~yieldao.errors.InputError` otherwise.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from .._io import atomic_path
+from ..errors import InputError
+from .products import ContrastMap
+
+__all__ = ["to_fits", "from_fits"]
+
+_SEP_COLUMNS = (("separation_lod", "lambda/D"), ("static_contrast", ""),
+                ("core_throughput", ""), ("core_area_lod2", "(lambda/D)^2"))
+
+
+def to_fits(cmap: ContrastMap, path) -> Path:
+    """Write ``cmap`` to ``path`` (FITS), atomically; returns the path."""
+    from astropy.io import fits
+
+    if not isinstance(cmap, ContrastMap):
+        raise InputError(f"to_fits needs a ContrastMap, got {type(cmap).__name__}")
+    prim = fits.PrimaryHDU(np.asarray(cmap.raw_contrast, dtype=np.float64))
+    h = prim.header
+    h["YAO_PROD"] = ("ContrastMap", "yieldao product type")
+    h["YAO_VERS"] = (__version__, "yieldao version that wrote the file")
+    h["BUNIT"] = ("normalised intensity", "raw contrast / unocculted PSF peak")
+    h["CTYPE1"] = ("SEPARATION", "axis 1: separation, see SEPARATION table [lambda/D]")
+    h["CTYPE2"] = ("MAGNITUDE", "axis 2: guide-star V magnitude, see MAGNITUDES [mag]")
+    h["WAVELEN"] = (float(cmap.wavelength_m), "[m] wavelength defining lambda/D")
+    h["DIAMETR"] = (float(cmap.diameter_m), "[m] telescope diameter defining lambda/D")
+    h["LABEL"] = (str(cmap.label), "map label")
+    try:
+        meta = json.dumps(cmap.metadata, sort_keys=True, default=str)
+    except TypeError as exc:  # pragma: no cover - default=str handles most objects
+        raise InputError(f"ContrastMap.metadata is not JSON serialisable: {exc}") from None
+    h["METAJSON"] = (meta, "metadata (JSON)")
+    sep_cols = [fits.Column(name=n, format="D", unit=u or None,
+                            array=np.asarray(getattr(cmap, n), dtype=np.float64))
+                for n, u in _SEP_COLUMNS]
+    sep = fits.BinTableHDU.from_columns(sep_cols, name="SEPARATION")
+    mag = fits.BinTableHDU.from_columns(
+        [fits.Column(name="magnitude", format="D", unit="mag",
+                     array=np.asarray(cmap.magnitudes, dtype=np.float64))], name="MAGNITUDES")
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fits.HDUList([prim, sep, mag]).writeto(tmp, overwrite=True)
+    return path
+
+
+def from_fits(path) -> ContrastMap:
+    """Read a ContrastMap written by :func:`to_fits`."""
+    from astropy.io import fits
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"contrast map file {str(path)!r} does not exist")
+    try:
+        with fits.open(path, memmap=False) as hdul:
+            h = hdul[0].header
+            if h.get("YAO_PROD") != "ContrastMap":
+                raise InputError(f"{str(path)!r} is not a yieldao ContrastMap FITS file "
+                                 f"(YAO_PROD = {h.get('YAO_PROD')!r})")
+            raw = np.array(hdul[0].data, dtype=np.float64)
+            sep_tab = hdul["SEPARATION"].data
+            cols = {}
+            for name, unit in _SEP_COLUMNS:
+                col = hdul["SEPARATION"].columns[name]
+                if (col.unit or "") != unit:
+                    raise InputError(f"{str(path)!r}: column {name} has unit {col.unit!r}, "
+                                     f"expected {unit!r}")
+                cols[name] = np.array(sep_tab[name], dtype=np.float64)
+            mags = np.array(hdul["MAGNITUDES"].data["magnitude"], dtype=np.float64)
+            meta = json.loads(h.get("METAJSON", "{}"))
+            wavelength = float(h["WAVELEN"])
+            diameter = float(h["DIAMETR"])
+            label = str(h.get("LABEL", ""))
+    except InputError:
+        raise
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        raise InputError(f"cannot read contrast map {str(path)!r}: {exc}") from None
+    meta.setdefault("file_version", h.get("YAO_VERS", "unknown"))
+    return ContrastMap(separation_lod=cols["separation_lod"], magnitudes=mags,
+                       raw_contrast=raw, static_contrast=cols["static_contrast"],
+                       core_throughput=cols["core_throughput"],
+                       core_area_lod2=cols["core_area_lod2"], wavelength_m=wavelength,
+                       diameter_m=diameter, label=label, metadata=meta)

@@ -1,0 +1,240 @@
+"""Yield scenarios of the paper (section 4.3, Figure ``fig:LGS_yield``) and the proper NGS case.
+
+- ``stable``: perfectly stable telescope, static contrast |E0|^2 only -> the baseline.
+- ``lgs``: one guide-star magnitude for every target (a laser guide star), swept over the
+  map's magnitude grid -> relative yield vs magnitude.
+- ``no-ao``: the same telescope without AO (a second, open-loop ContrastMap).
+- ``ngs-weighted``: the paper's NGS estimate: LGS relative yields weighted by the number
+  of baseline targets of each magnitude (nearest grid magnitude).
+- ``ngs``: NGS done properly (left for future work by the paper): each star's raw contrast
+  and noise floor come from its own V magnitude and the optimiser selects targets
+  knowing it.
+
+In every case the 5-sigma noise floor is ``floor_fraction`` x the raw contrast the star
+sees ([P22] section 4.3), and the relative yield is the yield over the stable yield at the
+same floor fraction.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..contrast.products import ContrastMap
+from ..defaults import YieldParams
+from ..errors import InputError, check_choice
+from .catalog import StarCatalog, exclude_close_binaries, load_catalog
+from .completeness import (ContrastProfiles, PlanetPhotometry, completeness_curves,
+                           contrast_profiles, field_of_view_arcsec, planet_photometry,
+                           planet_times_s)
+from .optimizer import Allocation, allocate
+from .population import EECPopulation, draw_eec_population
+
+__all__ = ["YieldSetup", "ScenarioResult", "prepare", "run_scenarios", "allocation_table",
+           "summary_table", "SCENARIOS"]
+
+SCENARIOS = ("stable", "lgs", "no-ao", "ngs-weighted", "ngs")
+
+
+@dataclass(frozen=True)
+class YieldSetup:
+    """Everything shared by the scenarios: targets, planets and their photometry."""
+
+    catalog: StarCatalog
+    photometry: PlanetPhotometry
+    contrast_map: ContrastMap
+    no_ao_map: ContrastMap | None
+    params: YieldParams
+    n_planets_pruned: int
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """One optimised scenario (or the NGS-weighted estimate, which has no allocation)."""
+
+    scenario: str
+    floor_fraction: float
+    lgs_magnitude: float
+    yield_eecs: float
+    relative_yield: float
+    n_targets: int
+    upper_bound_eecs: float
+    gap_eecs: float
+    allocation: Allocation | None = None
+
+
+def _check_same_optics(a: ContrastMap, b: ContrastMap) -> None:
+    for name in ("separation_lod", "core_throughput", "core_area_lod2"):
+        if getattr(a, name).shape != getattr(b, name).shape or not np.allclose(
+                getattr(a, name), getattr(b, name), rtol=1e-9):
+            raise InputError(f"the no-AO map's {name} differs from the AO map's: both maps "
+                             "must describe the same coronagraph")
+
+
+def _prune(catalog, pop: EECPopulation, cmaps, floor_min, p) -> tuple:
+    """Drop planets that no scenario can detect within the longest allowed exposure.
+
+    Exact, not an approximation: the detection time increases with the raw contrast and
+    with the floor fraction, so a planet too faint for the elementwise-minimum contrast
+    of all maps (and the static contrast) at the smallest floor is too faint everywhere.
+    """
+    cm0 = cmaps[0]
+    best = np.minimum.reduce([m.raw_contrast.min(axis=0) for m in cmaps]
+                             + [cm0.static_contrast])
+    best_map = dataclasses.replace(cm0, raw_contrast=best[None, :], magnitudes=np.zeros(1),
+                                   static_contrast=best)
+    phot = planet_photometry(catalog, best_map, p, population=pop)
+    prof = contrast_profiles(best_map, len(catalog), static=True, p=p)
+    t_det, _ = planet_times_s(phot, prof, floor_min)
+    keep = t_det <= p.max_single_observation_s
+    fields = {f.name: getattr(pop, f.name)[keep] for f in dataclasses.fields(pop)
+              if isinstance(getattr(pop, f.name), np.ndarray)}
+    return dataclasses.replace(pop, **fields), int((~keep).sum())
+
+
+def prepare(contrast_map: ContrastMap, *, catalog: StarCatalog | None = None,
+            no_ao_map: ContrastMap | None = None, params: YieldParams = YieldParams(),
+            floor_fractions=None) -> YieldSetup:
+    """Select targets, draw the EECs and precompute their photometry.
+
+    Close binaries (companion within ``exclude_binaries_within_arcsec``) are excluded and
+    listed in ``catalog.dropped``; planets no scenario can detect are pruned (exactly, see
+    :func:`_prune`) to save time and memory.
+    """
+    floors = tuple(params.noise_floor_fractions if floor_fractions is None
+                   else floor_fractions)
+    if not floors or min(floors) < 0:
+        raise InputError(f"floor fractions {floors!r} must be a non-empty list of values >= 0")
+    cat = load_catalog() if catalog is None else catalog
+    cat = exclude_close_binaries(cat, params.exclude_binaries_within_arcsec)
+    if no_ao_map is not None:
+        _check_same_optics(contrast_map, no_ao_map)
+    pop = draw_eec_population(cat, params, field_arcsec=field_of_view_arcsec(params))
+    maps = [contrast_map] + ([no_ao_map] if no_ao_map is not None else [])
+    pop, pruned = _prune(cat, pop, maps, min(floors), params)
+    phot = planet_photometry(cat, contrast_map, params, population=pop)
+    return YieldSetup(catalog=cat, photometry=phot, contrast_map=contrast_map,
+                      no_ao_map=no_ao_map, params=params, n_planets_pruned=pruned)
+
+
+def _optimise(setup: YieldSetup, prof: ContrastProfiles, f: float, budget_s=None):
+    cc = completeness_curves(setup.photometry, prof, f, setup.params)
+    return allocate(cc, setup.params, budget_s=budget_s), cc
+
+
+def _result(name, f, mag, alloc: Allocation, baseline: float) -> ScenarioResult:
+    return ScenarioResult(scenario=name, floor_fraction=float(f), lgs_magnitude=float(mag),
+                          yield_eecs=alloc.yield_eecs,
+                          relative_yield=alloc.yield_eecs / baseline,
+                          n_targets=alloc.n_targets, upper_bound_eecs=alloc.upper_bound_eecs,
+                          gap_eecs=alloc.gap_eecs, allocation=alloc)
+
+
+def ngs_weights(v_mag: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Fraction of the given stars at each grid magnitude (nearest node; clipped to the grid)."""
+    v = np.clip(np.asarray(v_mag, dtype=float), grid[0], grid[-1])
+    idx = np.abs(v[:, None] - grid[None, :]).argmin(axis=1)
+    counts = np.bincount(idx, minlength=grid.size).astype(float)
+    return counts / max(counts.sum(), 1.0)
+
+
+def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
+                  lgs_magnitudes=None, budget_s=None, progress=None) -> list:
+    """Run the requested scenarios for every floor fraction; returns ScenarioResults.
+
+    The stable baseline is always computed (relative yields need it). ``lgs_magnitudes``
+    defaults to the map's magnitude grid. ``ngs-weighted`` needs ``lgs`` over the grid
+    (it is run if missing).
+    """
+    p = setup.params
+    floors = tuple(p.noise_floor_fractions if floor_fractions is None else floor_fractions)
+    for s in scenarios:
+        check_choice("scenario", s, SCENARIOS)
+    if "no-ao" in scenarios and setup.no_ao_map is None:
+        raise InputError("scenario 'no-ao' needs an open-loop contrast map (--contrast-no-ao)")
+    cm = setup.contrast_map
+    n = len(setup.catalog)
+    grid = cm.magnitudes
+    mags = grid if lgs_magnitudes is None else np.asarray(lgs_magnitudes, dtype=float)
+    tick = progress or (lambda msg: None)
+    out = []
+    for f in floors:
+        stable, _ = _optimise(setup, contrast_profiles(cm, n, static=True, p=p,
+                                                       label="stable"), f, budget_s)
+        base = stable.yield_eecs
+        if not base > 0:
+            raise InputError(f"the stable-telescope yield is zero at floor fraction {f:g}: "
+                             "no target is detectable, relative yields are undefined "
+                             "(check the contrast map and yields parameters)")
+        out.append(_result("stable", f, np.nan, stable, base))
+        tick(f"floor {f:g}: stable {base:.2f} EECs")
+        if "no-ao" in scenarios:
+            nm = setup.no_ao_map
+            prof = contrast_profiles(nm, n, nm.magnitudes[0], p=p, label="no-ao")
+            if not np.allclose(nm.raw_contrast, nm.raw_contrast[:1], rtol=1e-9):
+                raise InputError("the no-AO map's raw contrast must not depend on magnitude")
+            alloc, _ = _optimise(setup, prof, f, budget_s)
+            out.append(_result("no-ao", f, np.nan, alloc, base))
+        lgs = {}
+        if "lgs" in scenarios or "ngs-weighted" in scenarios:
+            run_mags = mags if "lgs" in scenarios else grid
+            if "ngs-weighted" in scenarios:
+                run_mags = np.union1d(run_mags, grid)
+            for m in run_mags:
+                alloc, _ = _optimise(setup, contrast_profiles(cm, n, float(m), p=p), f,
+                                     budget_s)
+                lgs[float(m)] = alloc
+                if "lgs" in scenarios and np.any(np.isclose(mags, m)):
+                    out.append(_result("lgs", f, m, alloc, base))
+            tick(f"floor {f:g}: LGS sweep over {len(run_mags)} magnitudes")
+        if "ngs-weighted" in scenarios:
+            w = ngs_weights(setup.catalog.v_mag[stable.observed], grid)
+            rel = float(sum(w[i] * lgs[float(m)].yield_eecs for i, m in enumerate(grid))
+                        / base)
+            out.append(ScenarioResult("ngs-weighted", f, np.nan, rel * base, rel,
+                                      stable.n_targets, np.nan, np.nan, None))
+        if "ngs" in scenarios:
+            v = np.clip(setup.catalog.v_mag, grid[0], grid[-1])
+            alloc, _ = _optimise(setup, contrast_profiles(cm, n, v, p=p, label="ngs"), f,
+                                 budget_s)
+            out.append(_result("ngs", f, np.nan, alloc, base))
+            tick(f"floor {f:g}: NGS {alloc.yield_eecs:.2f} EECs")
+    return out
+
+
+def summary_table(results):
+    """pandas DataFrame: scenario, floor fraction, LGS magnitude, absolute and relative
+    yield, number of targets, LP upper bound and bound gap."""
+    import pandas as pd
+
+    return pd.DataFrame([{
+        "scenario": r.scenario, "floor_fraction": r.floor_fraction,
+        "lgs_magnitude": r.lgs_magnitude, "yield_eecs": r.yield_eecs,
+        "relative_yield": r.relative_yield, "n_targets": r.n_targets,
+        "upper_bound_eecs": r.upper_bound_eecs, "bound_gap_eecs": r.gap_eecs}
+        for r in results])
+
+
+def allocation_table(results, catalog: StarCatalog, observed_only: bool = True):
+    """pandas DataFrame of per-star allocations (star, V, distance, visits, time per visit,
+    total time, completeness, expected EECs, characterisation time) of every result."""
+    import pandas as pd
+
+    frames = []
+    for r in results:
+        a = r.allocation
+        if a is None:
+            continue
+        sel = a.observed if observed_only else np.ones(a.grid_index.size, dtype=bool)
+        frames.append(pd.DataFrame({
+            "scenario": r.scenario, "floor_fraction": r.floor_fraction,
+            "lgs_magnitude": r.lgs_magnitude, "star": catalog.name[sel],
+            "v_mag": catalog.v_mag[sel], "distance_pc": catalog.distance_pc[sel],
+            "visits": np.where(a.observed[sel], a.n_visits, 0),
+            "exposure_per_visit_s": a.exposure_per_visit_s[sel],
+            "total_time_s": a.total_time_s[sel], "completeness": a.completeness[sel],
+            "expected_eecs": a.expected_eecs[sel], "char_time_s": a.char_time_s[sel]}))
+    if not frames:
+        return pd.DataFrame()
+    return pd.concat(frames, ignore_index=True)
