@@ -92,3 +92,24 @@ def test_clarabel_gives_the_same_bound_as_highs():
     b = allocate(cc, YieldParams(), budget_s=30 * SECONDS_PER_DAY, solver="CLARABEL")
     assert b.upper_bound_eecs == pytest.approx(a.upper_bound_eecs, rel=1e-5)
     assert b.yield_eecs == pytest.approx(a.yield_eecs, rel=1e-3)
+
+
+def test_lp_bound_equals_fractional_knapsack_closed_form():
+    # The envelope LP has one budget row: its optimum fills segments by decreasing slope.
+    cc = smooth_curves(30, points=50, seed=7)
+    budget = 25 * SECONDS_PER_DAY
+    a = allocate(cc, YieldParams(), budget_s=budget)
+    dc, dv = [], []
+    for s in range(cc.n_stars):
+        v = concave_envelope(cc.cost_s[s], cc.expected_eecs[s])
+        dc.append(np.diff(np.r_[0.0, cc.cost_s[s, v]]))
+        dv.append(np.diff(np.r_[0.0, cc.expected_eecs[s, v]]))
+    dc, dv = np.concatenate(dc), np.concatenate(dv)
+    order = np.argsort(-dv / dc)
+    filled = np.minimum(np.cumsum(dc[order]), budget)
+    take = np.diff(np.r_[0.0, filled])
+    bound = float(np.sum(take * (dv / dc)[order]))
+    assert a.upper_bound_eecs == pytest.approx(bound, rel=1e-6)
+    # the shadow price is the slope of the segment the budget ends in
+    last = order[np.searchsorted(np.cumsum(dc[order]), budget)]
+    assert a.marginal_eecs_per_s == pytest.approx(dv[last] / dc[last], rel=1e-6)

@@ -54,7 +54,7 @@ def to_fits(cmap: ContrastMap, path) -> Path:
         meta = json.dumps(cmap.metadata, sort_keys=True, default=str)
     except TypeError as exc:  # pragma: no cover - default=str handles most objects
         raise InputError(f"ContrastMap.metadata is not JSON serialisable: {exc}") from None
-    h["METAJSON"] = (meta, "metadata (JSON)")
+    h["METAJSON"] = meta  # long strings continue over CONTINUE cards
     sep_cols = [fits.Column(name=n, format="D", unit=u or None,
                             array=np.asarray(getattr(cmap, n), dtype=np.float64))
                 for n, u in _SEP_COLUMNS]

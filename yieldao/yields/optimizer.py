@@ -183,21 +183,31 @@ def allocate(curves: CompletenessCurves, p: YieldParams = YieldParams(),
 
     # Scale the LP (times in units of the budget) for a well-conditioned solve.
     # Box constraints as variable bounds (HiGHS column bounds) and HiGHS presolve off:
-    # its singleton-row presolve costs seconds on this one-row LP; primal simplex (strategy
-    # 4) is ~2x faster than dual here (measured on ExoCat, ~2.4e4 segments).
+    # its singleton-row presolve costs seconds on this one-row LP. The objective is
+    # scaled to O(1) (HiGHS's primal simplex failed on an unscaled instance). If a solve
+    # does not end optimal, fall back to HiGHS defaults, then Clarabel (interior point).
+    vscale = 1.0 / dv.max()
     x = cp.Variable(dc.size, bounds=[0.0, 1.0])
     budget_con = (dc / budget) @ x <= 1.0
-    prob = cp.Problem(cp.Maximize(dv @ x), [budget_con])
-    opts = {"presolve": "off", "simplex_strategy": 4} if solver.upper() == "HIGHS" else {}
-    try:
-        prob.solve(solver=solver, **opts)
-    except cp.error.SolverError as exc:
-        raise InputError(f"LP solver {solver!r} failed: {exc}") from None
-    if prob.status not in ("optimal", "optimal_inaccurate"):
-        raise InputError(f"allocation LP ended with status {prob.status!r}")
+    prob = cp.Problem(cp.Maximize((vscale * dv) @ x), [budget_con])
+    attempts = [(solver, {"presolve": "off"} if solver.upper() == "HIGHS" else {})]
+    attempts += [(solver, {}), ("CLARABEL", {})]
+    errors = []
+    for name, opts in attempts:
+        try:
+            prob.solve(solver=name, **opts)
+        except (cp.error.SolverError, ValueError) as exc:
+            errors.append(f"{name}{opts}: {exc}")
+            continue
+        if prob.status in ("optimal", "optimal_inaccurate") and x.value is not None:
+            solver = name
+            break
+        errors.append(f"{name}{opts}: status {prob.status}")
+    else:
+        raise InputError("allocation LP could not be solved: " + "; ".join(errors))
     xs = np.clip(np.asarray(x.value, dtype=float), 0.0, 1.0)
     bound = float(dv @ xs)
-    lam = float(budget_con.dual_value or 0.0) / budget
+    lam = float(budget_con.dual_value or 0.0) / budget / vscale
     np.add.at(env_time, seg_star, dc * xs)
 
     # Restore on the true curves: each star to the end of its last (nearly) full

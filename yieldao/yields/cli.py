@@ -1,0 +1,74 @@
+"""``yieldao yield``: optimised exoEarth yields for a contrast map (paper section 4.3)."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from .._io import atomic_path
+from ..errors import InputError
+
+COMMAND = "yield"
+HELP = ("AYO-style EEC yield: completeness with a noise floor proportional to the raw "
+        "contrast, convex time allocation over ExoCat-1, stable/LGS/NGS scenarios")
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--contrast", required=True, metavar="MAPFILE",
+                        help="ContrastMap FITS file (yieldao.contrast.fits_io) with AO")
+    parser.add_argument("--contrast-no-ao", metavar="MAPFILE",
+                        help="open-loop ContrastMap FITS (enables scenario no-ao)")
+    parser.add_argument("--floor", default=None, metavar="F1,F2",
+                        help="5-sigma noise floor as fractions of the raw contrast "
+                             "(default: yields.noise_floor_fractions = 0.5,0.1)")
+    parser.add_argument("--scenario", default="stable,lgs,ngs-weighted,ngs",
+                        help="comma list of stable, lgs, no-ao, ngs-weighted, ngs")
+    parser.add_argument("--catalog", metavar="FILE",
+                        help="star catalogue (CSV/VOTable/FITS); default packaged ExoCat-1")
+    parser.add_argument("--planets", type=int, metavar="N",
+                        help="Monte Carlo EECs per star (default yields.n_planets_per_star)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+
+
+def _floats(text: str, name: str):
+    try:
+        vals = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise InputError(f"--{name} = {text!r} must be a comma list of numbers") from None
+    if not vals:
+        raise InputError(f"--{name} is empty")
+    return vals
+
+
+def run(args, config) -> int:
+    from ..contrast.fits_io import from_fits
+    from .catalog import load_catalog
+    from .plots import plot_relative_yield, plot_targets
+    from .scenarios import allocation_table, prepare, run_scenarios, summary_table
+
+    p = config.yields
+    if args.planets is not None:
+        p = dataclasses.replace(p, n_planets_per_star=args.planets)
+    floors = p.noise_floor_fractions if args.floor is None else _floats(args.floor, "floor")
+    scenarios = tuple(s.strip() for s in args.scenario.split(",") if s.strip())
+    cmap = from_fits(args.contrast)
+    no_ao = from_fits(args.contrast_no_ao) if args.contrast_no_ao else None
+    catalog = load_catalog(args.catalog)
+    setup = prepare(cmap, catalog=catalog, no_ao_map=no_ao, params=p, floor_fractions=floors)
+    results = run_scenarios(setup, floors, scenarios, progress=print)
+    out = Path(args.out)
+    summary = summary_table(results)
+    allocs = allocation_table(results, setup.catalog)
+    import pandas as pd
+    dropped = pd.DataFrame(setup.catalog.dropped, columns=["star", "reason"])
+    for name, frame in (("summary.csv", summary), ("allocations.csv", allocs),
+                        ("dropped_stars.csv", dropped)):
+        with atomic_path(out / name) as tmp:
+            frame.to_csv(tmp, index=False)
+    plot_relative_yield(summary, out / "relative_yield_vs_lgs_magnitude.png")
+    plot_targets(allocs, out / "targets_distance_v.png")
+    cols = ["scenario", "floor_fraction", "yield_eecs", "relative_yield", "n_targets",
+            "bound_gap_eecs"]
+    print(summary[summary["scenario"] != "lgs"][cols].to_string(index=False))
+    print(f"wrote {out}/summary.csv, allocations.csv, dropped_stars.csv and 2 figures "
+          f"({len(setup.catalog)} stars, {len(setup.catalog.dropped)} dropped)")
+    return 0
