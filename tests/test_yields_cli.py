@@ -1,0 +1,48 @@
+"""``yieldao yield`` end to end on a reduced catalogue (fast)."""
+import pandas as pd
+
+from yieldao.cli import main
+from yieldao.contrast.fits_io import to_fits
+from yieldao.yields.catalog import default_catalog_path
+from yieldao.yields.examples import example_contrast_map, example_open_loop_map
+
+
+def _inputs(tmp_path):
+    cat = pd.read_csv(default_catalog_path())
+    small = cat[cat["distance_pc"] < 7.0]
+    small.to_csv(tmp_path / "cat.csv", index=False)
+    to_fits(example_contrast_map(magnitudes=[-4.0, 0.0, 4.0, 8.0, 11.0]), tmp_path / "ao.fits")
+    to_fits(example_open_loop_map(), tmp_path / "noao.fits")
+    return len(small)
+
+
+def test_cli_writes_tables_and_figures(tmp_path, capsys):
+    _inputs(tmp_path)
+    out = tmp_path / "out"
+    rc = main(["yield", "--contrast", str(tmp_path / "ao.fits"), "--contrast-no-ao",
+               str(tmp_path / "noao.fits"), "--floor", "0.5,0.1", "--scenario",
+               "stable,lgs,no-ao,ngs-weighted,ngs", "--catalog", str(tmp_path / "cat.csv"),
+               "--planets", "400", "--out", str(out), "--set", "yields.mission_time_yr=0.2"])
+    assert rc == 0
+    for name in ("summary.csv", "allocations.csv", "dropped_stars.csv",
+                 "relative_yield_vs_lgs_magnitude.png", "targets_distance_v.png"):
+        assert (out / name).stat().st_size > 0
+    s = pd.read_csv(out / "summary.csv")
+    assert set(s["scenario"]) == {"stable", "lgs", "no-ao", "ngs-weighted", "ngs"}
+    assert (s[s["scenario"] == "lgs"].groupby("floor_fraction").size() == 5).all()
+    assert s["yield_eecs"].notna().all()
+    assert "stable" in capsys.readouterr().out
+
+
+def test_cli_bad_inputs_exit_2_with_message(tmp_path, capsys):
+    _inputs(tmp_path)
+    rc = main(["yield", "--contrast", str(tmp_path / "ao.fits"), "--floor", "half",
+               "--out", str(tmp_path / "o")])
+    assert rc == 2 and "--floor" in capsys.readouterr().err
+    rc = main(["yield", "--contrast", str(tmp_path / "missing.fits"), "--out",
+               str(tmp_path / "o")])
+    assert rc == 2 and "does not exist" in capsys.readouterr().err
+    rc = main(["yield", "--contrast", str(tmp_path / "ao.fits"), "--catalog",
+               str(tmp_path / "cat.csv"), "--planets", "100", "--out", str(tmp_path / "o"),
+               "--set", "yields.mission_time_yr=0.0001"])
+    assert rc == 2 and "cannot pay for a single target" in capsys.readouterr().err

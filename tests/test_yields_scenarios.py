@@ -1,0 +1,128 @@
+"""Scenarios of paper section 4.3 on a reduced ExoCat-1 and a synthetic paper-shaped map."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from yieldao import InputError
+from yieldao.defaults import SECONDS_PER_DAY, YieldParams
+from yieldao.yields.catalog import load_catalog
+from yieldao.yields.completeness import (completeness_curves, contrast_profiles,
+                                         planet_photometry)
+from yieldao.yields.examples import example_contrast_map, example_open_loop_map
+from yieldao.yields.optimizer import allocate
+from yieldao.yields.population import draw_eec_population
+from yieldao.yields.scenarios import (allocation_table, ngs_weights, prepare, run_scenarios,
+                                      summary_table)
+
+P = YieldParams(n_planets_per_star=1000, mission_time_yr=0.25)
+MAGS = (-4.0, 0.0, 3.0, 6.0, 9.0)
+
+
+@pytest.fixture(scope="module")
+def nearby():
+    cat = load_catalog()
+    return cat.subset(cat.distance_pc < 9.0, "reduced test catalogue: d >= 9 pc")
+
+
+@pytest.fixture(scope="module")
+def setup(nearby):
+    return prepare(example_contrast_map(), catalog=nearby, no_ao_map=example_open_loop_map(),
+                   params=P)
+
+
+@pytest.fixture(scope="module")
+def results(setup):
+    return run_scenarios(setup, scenarios=("stable", "lgs", "no-ao", "ngs-weighted", "ngs"),
+                         lgs_magnitudes=MAGS)
+
+
+def _get(results, name, f, mag=None):
+    return [r for r in results if r.scenario == name and r.floor_fraction == f
+            and (mag is None or r.lgs_magnitude == mag)][0]
+
+
+def test_paper_pattern_stable_lgs_noao(results):
+    for f in (0.5, 0.1):
+        stable = _get(results, "stable", f)
+        assert stable.relative_yield == 1.0 and stable.yield_eecs > 1.0
+        rel = [_get(results, "lgs", f, m).relative_yield for m in MAGS]
+        # bright LGS recovers the stable yield ([P22]: >= 92.4 % at -4); fainter, less
+        assert rel[0] > 0.95
+        assert np.all(np.diff(rel) <= 1e-3)
+        noao = _get(results, "no-ao", f).relative_yield
+        assert noao < rel[-1] + 1e-3 and noao < 0.6  # without AO most of the yield is lost
+    # a tighter floor loses less
+    assert _get(results, "no-ao", 0.1).relative_yield > _get(results, "no-ao", 0.5).relative_yield
+    assert _get(results, "stable", 0.1).yield_eecs >= _get(results, "stable", 0.5).yield_eecs
+
+
+def test_every_scenario_respects_the_budget_with_a_small_gap(results):
+    for r in results:
+        if r.allocation is None:
+            continue
+        assert r.allocation.used_s <= r.allocation.budget_s * (1 + 1e-9)
+        assert 0 <= r.gap_eecs <= 0.02 * r.upper_bound_eecs + 1e-9
+        assert np.isfinite(r.yield_eecs)
+
+
+def test_ngs_weighted_is_the_weighted_mean_of_lgs_yields(setup):
+    grid = setup.contrast_map.magnitudes[::6]  # -4, -1, 2, 5, 8, 11
+    sub = dataclasses.replace(setup.contrast_map, magnitudes=grid,
+                              raw_contrast=setup.contrast_map.raw_contrast[::6])
+    s2 = dataclasses.replace(setup, contrast_map=sub)
+    res = run_scenarios(s2, (0.5,), ("stable", "lgs", "ngs-weighted"))
+    stable = _get(res, "stable", 0.5)
+    w = ngs_weights(setup.catalog.v_mag[stable.allocation.observed], grid)
+    expect = sum(wi * _get(res, "lgs", 0.5, m).relative_yield for wi, m in zip(w, grid))
+    assert _get(res, "ngs-weighted", 0.5).relative_yield == pytest.approx(expect)
+    assert w.sum() == pytest.approx(1.0)
+
+
+def test_ngs_with_all_stars_at_one_magnitude_equals_lgs(setup):
+    cat = setup.catalog
+    v5 = dataclasses.replace(cat, v_mag=np.full(len(cat), 5.0))
+    s2 = dataclasses.replace(setup, catalog=v5)
+    n = len(cat)
+    cm = setup.contrast_map
+    a = allocate(completeness_curves(s2.photometry, contrast_profiles(cm, n, 5.0, p=P),
+                                     0.5, P), P)
+    b = allocate(completeness_curves(s2.photometry, contrast_profiles(
+        cm, n, np.clip(v5.v_mag, -4, 11), p=P), 0.5, P), P)
+    assert a.yield_eecs == pytest.approx(b.yield_eecs, rel=1e-12)
+
+
+def test_pruning_undetectable_planets_is_exact(setup, nearby):
+    cm = setup.contrast_map
+    cat = setup.catalog
+    full_pop = draw_eec_population(cat, P, field_arcsec=(0.0, np.inf))
+    full = planet_photometry(cat, cm, P, population=full_pop)
+    for mag, f in ((-4.0, 0.1), (6.0, 0.5)):
+        prof = contrast_profiles(cm, len(cat), mag, p=P)
+        a = allocate(completeness_curves(full, prof, f, P), P)
+        b = allocate(completeness_curves(setup.photometry, prof, f, P), P)
+        assert a.yield_eecs == pytest.approx(b.yield_eecs, rel=1e-12)
+    assert setup.n_planets_pruned > 0
+
+
+def test_tables_have_the_issue_columns(results, setup):
+    s = summary_table(results)
+    assert {"scenario", "floor_fraction", "yield_eecs", "relative_yield", "n_targets",
+            "bound_gap_eecs"} <= set(s.columns)
+    assert not s["yield_eecs"].isna().any()
+    t = allocation_table(results, setup.catalog)
+    assert {"star", "v_mag", "distance_pc", "visits", "total_time_s", "completeness",
+            "expected_eecs"} <= set(t.columns)
+    assert (t["visits"] == P.min_visits).all()
+
+
+def test_scenario_errors_are_clear(setup):
+    no_map = dataclasses.replace(setup, no_ao_map=None)
+    with pytest.raises(InputError, match="no-ao"):
+        run_scenarios(no_map, (0.5,), ("stable", "no-ao"))
+    with pytest.raises(InputError, match="scenario"):
+        run_scenarios(setup, (0.5,), ("stable", "nonsense"))
+    with pytest.raises(InputError, match="cannot pay"):
+        run_scenarios(setup, (0.5,), ("stable",), budget_s=0.1 * SECONDS_PER_DAY)
+    with pytest.raises(InputError, match="floor"):
+        prepare(setup.contrast_map, catalog=setup.catalog, params=P, floor_fractions=(-1,))
