@@ -1,0 +1,96 @@
+"""Benchmark of the yield engine on the full ExoCat-1 (prints measured figures).
+
+Targets (issue 6): completeness curves for the full catalogue <= 60 s on 2 cores;
+allocation <= 2 s once curves exist; the convex allocation at least as good as a direct
+SLSQP optimisation and much faster. Also prints the scenario summary for the synthetic
+paper-shaped map of :mod:`yieldao.yields.examples`.
+
+    python benchmarks/yields.py            # 1e4 EECs per star (the default)
+    python benchmarks/yields.py --quick    # 2e3 EECs per star, fewer LGS magnitudes
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+import numpy as np
+
+from yieldao.defaults import YieldParams
+from yieldao.yields.catalog import load_catalog
+from yieldao.yields.completeness import completeness_curves, contrast_profiles
+from yieldao.yields.examples import example_contrast_map, example_open_loop_map
+from yieldao.yields.optimizer import allocate, allocate_slsqp
+from yieldao.yields.scenarios import prepare, run_scenarios, summary_table
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--slsqp-stars", type=int, default=150)
+    args = ap.parse_args()
+    p = YieldParams(n_planets_per_star=2000 if args.quick else 10_000)
+    cmap, noao = example_contrast_map(), example_open_loop_map()
+
+    t0 = time.perf_counter()
+    cat = load_catalog()
+    t_cat = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    setup = prepare(cmap, catalog=cat, no_ao_map=noao, params=p)
+    t_prep = time.perf_counter() - t0
+    n = len(setup.catalog)
+    print(f"catalogue: {len(cat)} valid stars ({len(cat.dropped)} dropped) in {t_cat:.2f} s;"
+          f" {n} after the binary cut")
+    print(f"setup (EEC draw {p.n_planets_per_star}/star, exact pruning, photometry): "
+          f"{t_prep:.1f} s; {len(setup.photometry.star_index):,} planets kept, "
+          f"{setup.n_planets_pruned:,} pruned")
+
+    prof = contrast_profiles(cmap, n, static=True, p=p)
+    t0 = time.perf_counter()
+    cc = completeness_curves(setup.photometry, prof, 0.5, p)
+    t_cc = time.perf_counter() - t0
+    print(f"completeness curves, full catalogue, one scenario: {t_cc:.2f} s "
+          f"(setup + curves = {t_prep + t_cc:.1f} s; target <= 60 s)")
+
+    allocate(cc, p)  # warm-up (imports)
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        a = allocate(cc, p)
+        times.append(time.perf_counter() - t0)
+    print(f"convex allocation (HiGHS LP on envelopes + restoration), {n} stars: "
+          f"median {np.median(times):.2f} s (target <= 2 s); yield {a.yield_eecs:.3f}, "
+          f"bound {a.upper_bound_eecs:.3f}, gap {a.gap_eecs:.2e} EECs, "
+          f"{a.n_targets} targets")
+
+    # SLSQP on the best stars (SLSQP is O(n^3); EXOSIMS uses it on its target list).
+    best = np.argsort(-cc.expected_eecs[:, -1])[:args.slsqp_stars]
+    sub = dataclasses.replace(cc, completeness=cc.completeness[best],
+                              geometric_completeness=cc.geometric_completeness[best],
+                              char_time_s=cc.char_time_s[best], cost_s=cc.cost_s[best],
+                              expected_eecs=cc.expected_eecs[best])
+    budget = a.budget_s * 0.5
+    t0 = time.perf_counter()
+    ac = allocate(sub, p, budget_s=budget)
+    t_cv = time.perf_counter() - t0
+    _, y_sq, t_sq = allocate_slsqp(sub, budget)
+    print(f"vs SLSQP on {best.size} stars, half budget: convex {ac.yield_eecs:.3f} EECs in "
+          f"{t_cv:.2f} s; SLSQP {y_sq:.3f} EECs in {t_sq:.1f} s "
+          f"({t_sq / t_cv:.0f}x slower)")
+
+    mags = cmap.magnitudes[::4] if args.quick else None
+    t0 = time.perf_counter()
+    res = run_scenarios(setup, scenarios=("stable", "lgs", "no-ao", "ngs-weighted", "ngs"),
+                        lgs_magnitudes=mags)
+    t_sc = time.perf_counter() - t0
+    s = summary_table(res)
+    print(f"all scenarios, both floors: {t_sc:.1f} s")
+    cols = ["scenario", "floor_fraction", "lgs_magnitude", "yield_eecs", "relative_yield",
+            "n_targets", "bound_gap_eecs"]
+    pick = s[(s["scenario"] != "lgs") | s["lgs_magnitude"].isin([-4.0, 0.0, 3.0, 5.0, 8.0,
+                                                                 11.0])]
+    print(pick[cols].to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+
+
+if __name__ == "__main__":
+    main()
