@@ -60,6 +60,9 @@ class Allocation:
     solve_time_s: float
     solver: str
     n_visits: int = 0
+    #: Stars whose restored time differs from the LP's envelope time by > 1 % (the
+    #: rounding of fractional segments and the greedy top-up).
+    n_restored: int = 0
 
     @property
     def observed(self) -> np.ndarray:
@@ -257,7 +260,8 @@ def _finish(curves, grid, env_time, bound, lam, budget, t0, solver) -> Allocatio
         char_time_s=pick(curves.char_time_s), envelope_time_s=env_time,
         yield_eecs=achieved, upper_bound_eecs=bound, gap_eecs=bound - achieved,
         marginal_eecs_per_s=lam, budget_s=budget, solve_time_s=time.perf_counter() - t0,
-        solver=solver, n_visits=int(curves.n_visits))
+        solver=solver, n_visits=int(curves.n_visits),
+        n_restored=int(np.sum(np.abs(total - env_time) > 0.01 * np.maximum(env_time, 1.0))))
 
 
 def interpolated_yield(curves: CompletenessCurves, time_s: np.ndarray) -> np.ndarray:

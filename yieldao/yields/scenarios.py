@@ -212,7 +212,8 @@ def summary_table(results):
         "scenario": r.scenario, "floor_fraction": r.floor_fraction,
         "lgs_magnitude": r.lgs_magnitude, "yield_eecs": r.yield_eecs,
         "relative_yield": r.relative_yield, "n_targets": r.n_targets,
-        "upper_bound_eecs": r.upper_bound_eecs, "bound_gap_eecs": r.gap_eecs}
+        "upper_bound_eecs": r.upper_bound_eecs, "bound_gap_eecs": r.gap_eecs,
+        "n_restored": r.allocation.n_restored if r.allocation is not None else 0}
         for r in results])
 
 
