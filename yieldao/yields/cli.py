@@ -20,8 +20,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--floor", default=None, metavar="F1,F2",
                         help="5-sigma noise floor as fractions of the raw contrast "
                              "(default: yields.noise_floor_fractions = 0.5,0.1)")
-    parser.add_argument("--scenario", default="stable,lgs,ngs-weighted,ngs",
-                        help="comma list of stable, lgs, no-ao, ngs-weighted, ngs")
+    parser.add_argument("--scenario", default=None,
+                        help="comma list of stable, lgs, no-ao, ngs-weighted, ngs (default: "
+                             "stable,lgs,ngs-weighted,ngs, plus no-ao with --contrast-no-ao)")
     parser.add_argument("--catalog", metavar="FILE",
                         help="star catalogue (CSV/VOTable/FITS); default packaged ExoCat-1")
     parser.add_argument("--planets", type=int, metavar="N",
@@ -49,7 +50,9 @@ def run(args, config) -> int:
     if args.planets is not None:
         p = dataclasses.replace(p, n_planets_per_star=args.planets)
     floors = p.noise_floor_fractions if args.floor is None else _floats(args.floor, "floor")
-    scenarios = tuple(s.strip() for s in args.scenario.split(",") if s.strip())
+    text = args.scenario or ("stable,lgs,ngs-weighted,ngs"
+                             + (",no-ao" if args.contrast_no_ao else ""))
+    scenarios = tuple(s.strip() for s in text.split(",") if s.strip())
     cmap = from_fits(args.contrast)
     no_ao = from_fits(args.contrast_no_ao) if args.contrast_no_ao else None
     catalog = load_catalog(args.catalog)

@@ -62,6 +62,7 @@ class ScenarioResult:
     upper_bound_eecs: float
     gap_eecs: float
     allocation: Allocation | None = None
+    note: str = ""
 
 
 def _check_same_optics(a: ContrastMap, b: ContrastMap) -> None:
@@ -192,13 +193,24 @@ def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
             w = ngs_weights(setup.catalog.v_mag[stable.observed], grid)
             rel = float(sum(w[i] * lgs[float(m)].yield_eecs for i, m in enumerate(grid))
                         / base)
-            out.append(ScenarioResult("ngs-weighted", f, np.nan, rel * base, rel,
-                                      stable.n_targets, np.nan, np.nan, None))
+            out.append(ScenarioResult(
+                "ngs-weighted", f, np.nan, rel * base, rel, stable.n_targets, np.nan, np.nan,
+                None, note="LGS relative yields weighted by the baseline targets' V "
+                           "(nearest grid magnitude); no allocation, no bound"))
         if "ngs" in scenarios:
-            v = np.clip(setup.catalog.v_mag, grid[0], grid[-1])
+            # Stars outside the map's magnitude grid take the nearest grid magnitude
+            # (for the faint end: the AO loop cannot do better than at the faintest node
+            # the contrast stage computed; reported in the note).
+            v_all = setup.catalog.v_mag
+            v = np.clip(v_all, grid[0], grid[-1])
             alloc, _ = _optimise(setup, contrast_profiles(cm, n, v, p=p, label="ngs"), f,
                                  budget_s)
-            out.append(_result("ngs", f, np.nan, alloc, base))
+            n_faint = int(np.sum(v_all > grid[-1]))
+            n_obs_faint = int(np.sum(alloc.observed & (v_all > grid[-1])))
+            out.append(dataclasses.replace(
+                _result("ngs", f, np.nan, alloc, base),
+                note=f"{n_faint} stars fainter than V = {grid[-1]:g} evaluated at "
+                     f"{grid[-1]:g} ({n_obs_faint} observed)"))
             tick(f"floor {f:g}: NGS {alloc.yield_eecs:.2f} EECs")
     return out
 
@@ -213,7 +225,8 @@ def summary_table(results):
         "lgs_magnitude": r.lgs_magnitude, "yield_eecs": r.yield_eecs,
         "relative_yield": r.relative_yield, "n_targets": r.n_targets,
         "upper_bound_eecs": r.upper_bound_eecs, "bound_gap_eecs": r.gap_eecs,
-        "n_restored": r.allocation.n_restored if r.allocation is not None else 0}
+        "n_restored": r.allocation.n_restored if r.allocation is not None else 0,
+        "note": r.note}
         for r in results])
 
 
