@@ -113,3 +113,24 @@ def test_lp_bound_equals_fractional_knapsack_closed_form():
     # the shadow price is the slope of the segment the budget ends in
     last = order[np.searchsorted(np.cumsum(dc[order]), budget)]
     assert a.marginal_eecs_per_s == pytest.approx(dv[last] / dc[last], rel=1e-6)
+
+
+def test_envelope_properties_hypothesis():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.lists(st.tuples(st.floats(0.01, 10.0), st.floats(0.0, 1.0)), min_size=1,
+                    max_size=30))
+    def check(steps):
+        cost = np.cumsum([s[0] for s in steps])
+        val = np.maximum.accumulate([s[1] for s in steps])
+        v = concave_envelope(cost, val)
+        if val.max() == 0:
+            assert v.size == 0
+            return
+        cx, vx = np.r_[0.0, cost[v]], np.r_[0.0, val[v]]
+        assert np.all(np.diff(np.diff(vx) / np.diff(cx)) < 1e-12)
+        assert np.all(np.interp(cost, cx, vx, right=vx[-1]) >= val - 1e-9)
+
+    check()

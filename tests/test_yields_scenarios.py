@@ -136,3 +136,30 @@ def test_regression_reduced_catalogue_yields(results):
               ("stable", 0.1): 8.58432, ("no-ao", 0.1): 5.09712}
     for (name, f), value in pinned.items():
         assert _get(results, name, f).yield_eecs == pytest.approx(value, rel=1e-4)
+
+
+def test_ayo_condition_on_real_curves(setup):
+    # Discrete AYO condition: at the optimum each observed star sits on an envelope vertex
+    # whose left slope >= the shadow price >= its right slope.
+    from yieldao.yields.optimizer import concave_envelope
+
+    cc = completeness_curves(setup.photometry, contrast_profiles(
+        setup.contrast_map, len(setup.catalog), 2.0, p=P), 0.5, P)
+    a = allocate(cc, P)
+    lam = a.marginal_eecs_per_s
+    ok = checked = 0
+    for s in np.flatnonzero(a.observed):
+        v = concave_envelope(cc.cost_s[s], cc.expected_eecs[s])
+        where = np.flatnonzero(v == a.grid_index[s])
+        if where.size == 0:
+            continue  # moved off the envelope by the greedy top-up
+        cx = np.r_[0.0, cc.cost_s[s, v]]
+        vx = np.r_[0.0, cc.expected_eecs[s, v]]
+        sl = np.diff(vx) / np.diff(cx)
+        j = where[0]
+        left = sl[j]
+        right = sl[j + 1] if j + 1 < sl.size else 0.0
+        checked += 1
+        ok += (left >= lam * (1 - 1e-6)) and (right <= lam * (1 + 1e-6))
+    assert checked >= 0.9 * a.n_targets
+    assert ok >= checked - a.n_restored - 1
