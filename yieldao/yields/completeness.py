@@ -242,25 +242,34 @@ def contrast_profiles(cmap: ContrastMap, n_stars: int, magnitude=None, *,
 
 
 def _times(terms: _BandTerms, logc: np.ndarray, prof_planet: np.ndarray,
-           floor_fraction: float) -> np.ndarray:
-    lc = (1 - terms.w) * logc[prof_planet, terms.i0] + terms.w * logc[prof_planet,
-                                                                      terms.i0 + 1]
-    c = np.exp(lc)
+           floor_fraction: float, idx=None) -> np.ndarray:
+    """Exposure times of the planets ``idx`` (all when None), linear in log C along sep."""
+    sel = slice(None) if idx is None else idx
+    i0, w, prof = terms.i0[sel], terms.w[sel], prof_planet[sel]
+    c = np.exp((1 - w) * logc[prof, i0] + w * logc[prof, i0 + 1])
+    cr_p = terms.cr_p[sel]
     s2 = terms.snr ** 2
-    cf = terms.nf * floor_fraction * c
-    den = terms.cr_p ** 2 - s2 * cf ** 2
+    cf = terms.nf[sel] * floor_fraction * c
+    den = cr_p ** 2 - s2 * cf ** 2
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = s2 * (terms.cr_p + 2 * (terms.b0 + terms.leak * c)) / den
-    return np.where(terms.usable & (den > 0), t, np.inf)
+        t = s2 * (cr_p + 2 * (terms.b0[sel] + terms.leak[sel] * c)) / den
+    return np.where(terms.usable[sel] & (den > 0), t, np.inf)
 
 
-def planet_times_s(phot: PlanetPhotometry, contrast: ContrastProfiles, floor_fraction: float):
-    """Detection and characterisation exposure times [s] of every kept planet."""
+def planet_times_s(phot: PlanetPhotometry, contrast: ContrastProfiles, floor_fraction: float,
+                   max_detection_s: float = np.inf):
+    """Detection and characterisation exposure times [s] of every kept planet.
+
+    Characterisation times are only computed for planets detectable within
+    ``max_detection_s`` (inf elsewhere): the others are never characterised.
+    """
     check_in_range("floor_fraction", floor_fraction, 0.0, None)
     prof = contrast.profile_of_star[phot.star_index]
     t_det = _times(phot.detection, contrast.log_detection, prof, floor_fraction)
-    t_char = _times(phot.characterisation, contrast.log_characterisation, prof,
-                    floor_fraction)
+    idx = np.flatnonzero(t_det <= max_detection_s)
+    t_char = np.full(t_det.shape, np.inf)
+    t_char[idx] = _times(phot.characterisation, contrast.log_characterisation, prof,
+                         floor_fraction, idx)
     return t_det, t_char
 
 
@@ -290,7 +299,7 @@ def completeness_curves(phot: PlanetPhotometry, contrast: ContrastProfiles,
     """
     tg = time_grid_s(p)
     k = tg.size
-    t_det, t_char = planet_times_s(phot, contrast, floor_fraction)
+    t_det, t_char = planet_times_s(phot, contrast, floor_fraction, tg[-1])
     n, npl = phot.n_stars, phot.n_per_star
     star = phot.star_index
     finite = np.isfinite(t_det)

@@ -3,8 +3,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from .._io import atomic_path
 
 __all__ = ["plot_relative_yield", "plot_targets"]

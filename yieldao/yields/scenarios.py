@@ -87,7 +87,7 @@ def _prune(catalog, pop: EECPopulation, cmaps, floor_min, p) -> tuple:
                                    static_contrast=best)
     phot = planet_photometry(catalog, best_map, p, population=pop)
     prof = contrast_profiles(best_map, len(catalog), static=True, p=p)
-    t_det, _ = planet_times_s(phot, prof, floor_min)
+    t_det, _ = planet_times_s(phot, prof, floor_min, max_detection_s=0.0)  # t_det only
     keep = t_det <= p.max_single_observation_s
     fields = {f.name: getattr(pop, f.name)[keep] for f in dataclasses.fields(pop)
               if isinstance(getattr(pop, f.name), np.ndarray)}
