@@ -115,7 +115,7 @@ def test_exozodi_of_solar_twin_at_eeid_is_one_zodi_and_colours():
 
 def test_bad_contrast_map_and_params_are_input_errors():
     cat = small_catalog()
-    narrow = example_contrast_map(separation_lod=np.linspace(4.0, 10.0, 13))
+    narrow = example_contrast_map(separation_lod=np.linspace(4.5, 10.0, 12))
     with pytest.raises(InputError, match="working angles"):
         planet_photometry(cat, narrow, P)
     with pytest.raises(InputError, match="overhead_multiplier"):
@@ -125,3 +125,16 @@ def test_bad_contrast_map_and_params_are_input_errors():
         cmap = example_contrast_map()
         phot = planet_photometry(cat, cmap, P)
         planet_times_s(phot, contrast_profiles(cmap, 4, static=True, p=P), -0.1)
+
+
+def test_map_sampled_at_annulus_centres_is_accepted():
+    # Annuli of 0.5 lambda/D from 3.5 to 12: centres 3.75 ... 11.75 (edge values used).
+    cat = small_catalog()
+    full = example_contrast_map()
+    centres = example_contrast_map(separation_lod=np.arange(3.75, 11.8, 0.5))
+    res = []
+    for cmap in (full, centres):
+        phot = planet_photometry(cat, cmap, P)
+        res.append(completeness_curves(phot, contrast_profiles(cmap, 4, static=True, p=P),
+                                       0.5, P).completeness[:, -1])
+    np.testing.assert_allclose(res[0], res[1], atol=0.03)

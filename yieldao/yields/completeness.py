@@ -123,6 +123,9 @@ class CompletenessCurves:
         return int(self.completeness.shape[0])
 
 
+_EDGE_TOLERANCE_LOD = 0.5
+
+
 def _check_map(cmap: ContrastMap, p: YieldParams) -> None:
     if not isinstance(cmap, ContrastMap):
         raise InputError(f"contrast map must be a ContrastMap, got {type(cmap).__name__}")
@@ -133,9 +136,13 @@ def _check_map(cmap: ContrastMap, p: YieldParams) -> None:
         raise InputError(f"ContrastMap.wavelength_m = {cmap.wavelength_m} differs from the "
                          f"detection wavelength {p.detection_wavelength_m}")
     s = cmap.separation_lod
-    if s[0] > p.iwa_lod + 1e-9 or s[-1] < p.owa_lod - 1e-9:
+    # A map sampled at annulus centres may stop up to half an annulus (<= 0.5 lambda/D)
+    # inside the working angles; there the edge values are used (nearest node).
+    tol = _EDGE_TOLERANCE_LOD
+    if s[0] > p.iwa_lod + tol or s[-1] < p.owa_lod - tol:
         raise InputError(f"ContrastMap separations [{s[0]:g}, {s[-1]:g}] lambda/D must cover "
-                         f"the working angles [{p.iwa_lod:g}, {p.owa_lod:g}]")
+                         f"the working angles [{p.iwa_lod:g}, {p.owa_lod:g}] to within "
+                         f"{tol:g} lambda/D")
     for name in ("core_throughput", "core_area_lod2", "static_contrast"):
         arr = getattr(cmap, name)
         if np.any(arr <= 0):
