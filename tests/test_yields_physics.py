@@ -138,3 +138,21 @@ def test_map_sampled_at_annulus_centres_is_accepted():
         res.append(completeness_curves(phot, contrast_profiles(cmap, 4, static=True, p=P),
                                        0.5, P).completeness[:, -1])
     np.testing.assert_allclose(res[0], res[1], atol=0.03)
+
+
+def test_any_visit_completeness_is_at_least_single_visit_completeness():
+    # Exact: the best of 6 epochs is detected no later than epoch 0 alone.
+    cmap = example_contrast_map()
+    cat = small_catalog(distance_pc=(6.0, 10.0, 14.0, 18.0))
+    pop6 = draw_eec_population(cat, P, field_arcsec=field_of_view_arcsec(P), n_epochs=6)
+    first = dataclasses.replace(pop6, n_epochs=1, **{
+        f: getattr(pop6, f)[::6] for f in ("star_index", "semi_major_axis_au",
+                                           "radius_rearth", "phase_angle_rad",
+                                           "separation_arcsec", "flux_ratio")})
+    prof = contrast_profiles(cmap, len(cat), 3.0, p=P)
+    c6 = completeness_curves(planet_photometry(cat, cmap, P, population=pop6), prof, 0.5, P)
+    c1 = completeness_curves(planet_photometry(cat, cmap, P, population=first), prof, 0.5, P)
+    assert np.all(c6.completeness >= c1.completeness)
+    # the IWA/OWA hide a planet at some phases only: revisits help (Stark et al. 2015)
+    assert np.all(c6.completeness[:, -1] > c1.completeness[:, -1] + 0.02)
+    assert np.all(np.diff(c6.completeness, axis=1) >= 0)

@@ -163,3 +163,16 @@ def test_ayo_condition_on_real_curves(setup):
         ok += (left >= lam * (1 - 1e-6)) and (right <= lam * (1 + 1e-6))
     assert checked >= 0.9 * a.n_targets
     assert ok >= checked - a.n_restored - 1
+
+
+def test_pruning_is_exact_with_several_epochs(nearby):
+    p3 = dataclasses.replace(P, detection_epochs=3, n_planets_per_star=300)
+    cm = example_contrast_map()
+    s = prepare(cm, catalog=nearby, params=p3)
+    full = planet_photometry(s.catalog, cm, p3, population=draw_eec_population(
+        s.catalog, p3, field_arcsec=(0.0, np.inf), n_epochs=3))
+    prof = contrast_profiles(cm, len(s.catalog), 4.0, p=p3)
+    a = allocate(completeness_curves(full, prof, 0.5, p3), p3)
+    b = allocate(completeness_curves(s.photometry, prof, 0.5, p3), p3)
+    assert a.yield_eecs == pytest.approx(b.yield_eecs, rel=1e-12)
+    assert s.n_planets_pruned > 0

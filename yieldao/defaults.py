@@ -221,6 +221,10 @@ class YieldParams:
     max_time_per_star_s: float = float("inf")
     #: Exclude stars with a known companion closer than this [arcsec] ([S19], [L19]).
     exclude_binaries_within_arcsec: float = 10.0
+    #: Orbital phases (visits) at which each EEC may be detected: 1 = single-visit
+    #: completeness (default, conservative); 6 = any of the six visits ([S15] revisits,
+    #: independent uniform phases) at 6x the photometry cost.
+    detection_epochs: int = 1
     #: Seed of the Monte Carlo planet population.
     seed: int = 20220613
 

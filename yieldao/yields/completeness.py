@@ -64,11 +64,12 @@ class PlanetPhotometry:
 
     n_stars: int
     n_per_star: int
-    star_index: np.ndarray
+    star_index: np.ndarray          # per entry (planet x epoch)
     detection: _BandTerms
     characterisation: _BandTerms
     separation_lod: np.ndarray      # the contrast map's grid
     map_wavelength_m: float
+    n_epochs: int = 1
 
 
 @dataclass(frozen=True)
@@ -187,7 +188,8 @@ def planet_photometry(catalog: StarCatalog, cmap: ContrastMap, p: YieldParams = 
     validate_params(p)
     _check_map(cmap, p)
     if population is None:
-        population = draw_eec_population(catalog, p, field_arcsec=field_of_view_arcsec(p))
+        population = draw_eec_population(catalog, p, field_arcsec=field_of_view_arcsec(p),
+                                         n_epochs=p.detection_epochs)
     if population.n_stars != len(catalog):
         raise InputError(f"population has {population.n_stars} stars, catalogue "
                          f"{len(catalog)}")
@@ -196,7 +198,8 @@ def planet_photometry(catalog: StarCatalog, cmap: ContrastMap, p: YieldParams = 
     return PlanetPhotometry(n_stars=len(catalog), n_per_star=population.n_per_star,
                             star_index=population.star_index, detection=det,
                             characterisation=char, separation_lod=cmap.separation_lod,
-                            map_wavelength_m=cmap.wavelength_m)
+                            map_wavelength_m=cmap.wavelength_m,
+                            n_epochs=population.n_epochs)
 
 
 def contrast_profiles(cmap: ContrastMap, n_stars: int, magnitude=None, *,
@@ -298,17 +301,25 @@ def completeness_curves(phot: PlanetPhotometry, contrast: ContrastProfiles,
     -----
     Costs follow AYO ([S14] sec. 3; [S15]) with the paper's mission rules: each observed
     star gets ``min_visits`` visits of equal exposure t, each charged m t + t_fixed
-    (``overhead_multiplier``, ``overhead_fixed_s``); the yield counts single-visit
-    detections (the revisits serve orbit determination, [P22] sec. 4.3 -- no revisit
-    completeness gain is credited, a conservative choice). Every detected EEC that can
+    (``overhead_multiplier``, ``overhead_fixed_s``). With ``detection_epochs`` = 1
+    (default) the yield counts single-visit detections (the revisits serve orbit
+    determination, [P22] sec. 4.3 -- no revisit completeness is credited, a
+    conservative choice); with more epochs a planet counts if any epoch detects it
+    ([S15] revisits). Every detected EEC that can
     be characterised (inside the 950 nm IWA-OWA, above the floor, t_char <= 2 months)
     is charged m t_char + t_fixed, weighted by eta_earth.
     """
     tg = time_grid_s(p)
     k = tg.size
     t_det, t_char = planet_times_s(phot, contrast, floor_fraction, tg[-1])
-    n, npl = phot.n_stars, phot.n_per_star
-    star = phot.star_index
+    n, npl, ne = phot.n_stars, phot.n_per_star, phot.n_epochs
+    star = phot.star_index[::ne]
+    if ne > 1:  # detected at the best epoch (any visit); characterised at that epoch
+        t_det = t_det.reshape(-1, ne)
+        best = np.argmin(t_det, axis=1)
+        rows = np.arange(best.size)
+        t_det = t_det[rows, best]
+        t_char = t_char.reshape(-1, ne)[rows, best]
     finite = np.isfinite(t_det)
     geometric = np.bincount(star[finite], minlength=n) / npl
     b = np.searchsorted(tg, t_det, side="left")  # detected at grid k  <=>  k >= b

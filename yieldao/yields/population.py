@@ -44,7 +44,8 @@ class EECPopulation:
     """Monte Carlo EECs, ``n_per_star`` drawn around each star.
 
     Only the planets kept by the draw's field-of-view cut are stored (flattened, grouped
-    by star); completeness fractions are always counted over ``n_per_star``. Separations
+    by star, ``n_epochs`` consecutive entries per planet -- one per orbital phase);
+    completeness fractions are always counted over ``n_per_star``. Separations
     are projected on the sky; flux ratios are wavelength independent (grey albedo).
     """
 
@@ -57,6 +58,8 @@ class EECPopulation:
     separation_arcsec: np.ndarray
     flux_ratio: np.ndarray
     seed: int
+    #: Epochs (visits) per planet; entries are planet-major, ``n_epochs`` per planet.
+    n_epochs: int = 1
 
     def __len__(self) -> int:
         return int(self.star_index.size)
@@ -67,7 +70,8 @@ _CHUNK_STARS = 128  # fixed, so that a seed always gives the same planets
 
 def draw_eec_population(catalog: StarCatalog, params: YieldParams = YieldParams(),
                         n_per_star: int | None = None, seed: int | None = None,
-                        field_arcsec=(0.0, np.inf)) -> EECPopulation:
+                        field_arcsec=(0.0, np.inf), n_epochs: int | None = None
+                        ) -> EECPopulation:
     """Draw EECs around every star of ``catalog`` with a seeded generator.
 
     Parameters
@@ -83,6 +87,11 @@ def draw_eec_population(catalog: StarCatalog, params: YieldParams = YieldParams(
         Keep only planets whose projected separation lies in [inner, outer] arcsec
         (the detection IWA-OWA): the others can never be detected, so storing them
         would only cost memory. Completeness stays normalised by ``n_per_star``.
+    n_epochs : int, optional
+        Orbital phases drawn per planet (``detection_epochs`` by default): 1 gives
+        single-visit completeness; with more, a planet is kept if it is in the field at
+        any epoch and counts as detected if any epoch detects it (AYO's revisits,
+        [S15]; phases independent and uniform, a choice).
 
     Notes
     -----
@@ -100,6 +109,8 @@ def draw_eec_population(catalog: StarCatalog, params: YieldParams = YieldParams(
     if params.radius_min_coeff_rearth / np.sqrt(params.hz_inner_au) >= params.radius_max_rearth:
         raise InputError("radius_min_coeff_rearth / sqrt(hz_inner_au) must stay below "
                          f"radius_max_rearth = {params.radius_max_rearth}")
+    n_ep = check_integer("n_epochs", params.detection_epochs if n_epochs is None
+                         else n_epochs, 1, 100)
     lo, hi = field_arcsec
     rng = np.random.default_rng(seed)
     parts = []
@@ -111,20 +122,22 @@ def draw_eec_population(catalog: StarCatalog, params: YieldParams = YieldParams(
         r_min = params.radius_min_coeff_rearth / np.sqrt(a_ee)
         radius = np.exp(rng.uniform(np.log(r_min), np.log(params.radius_max_rearth)))
         cos_i = rng.uniform(0.0, 1.0, size)
-        theta = rng.uniform(0.0, 2 * np.pi, size)
+        theta = rng.uniform(0.0, 2 * np.pi, size + (n_ep,))  # one phase per epoch
         a_au = a_ee * np.sqrt(catalog.lbol_lsun[stars])[:, None]
-        proj = np.sqrt(np.cos(theta) ** 2 + (np.sin(theta) * cos_i) ** 2)
-        sep = (a_au * proj * AU_M / (catalog.distance_pc[stars][:, None] * PARSEC_M)
-               * ARCSEC_PER_RAD)
-        keep = (sep >= lo) & (sep <= hi)
+        proj = np.sqrt(np.cos(theta) ** 2 + (np.sin(theta) * cos_i[..., None]) ** 2)
+        sep = (a_au[..., None] * proj * AU_M
+               / (catalog.distance_pc[stars][:, None, None] * PARSEC_M) * ARCSEC_PER_RAD)
+        keep = ((sep >= lo) & (sep <= hi)).any(axis=-1)  # in the field at some epoch
         si, _ = np.nonzero(keep)
-        a_k, th_k, ci_k = a_au[keep], theta[keep], cos_i[keep]
-        beta = np.arccos(np.clip(np.sin(th_k) * np.sqrt(1.0 - ci_k ** 2), -1.0, 1.0))
-        fr = planet_flux_ratio(params.geometric_albedo, radius[keep] * EARTH_RADIUS_M,
-                               a_k * AU_M, beta)
-        parts.append((stars[si], a_k, radius[keep], beta, sep[keep], fr))
+        a_k, th_k, ci_k, r_k = a_au[keep], theta[keep], cos_i[keep], radius[keep]
+        beta = np.arccos(np.clip(np.sin(th_k) * np.sqrt(1.0 - ci_k ** 2)[:, None],
+                                 -1.0, 1.0))
+        fr = planet_flux_ratio(params.geometric_albedo, r_k[:, None] * EARTH_RADIUS_M,
+                               a_k[:, None] * AU_M, beta)
+        parts.append((np.repeat(stars[si], n_ep), np.repeat(a_k, n_ep),
+                      np.repeat(r_k, n_ep), beta.ravel(), sep[keep].ravel(), fr.ravel()))
     cols = [np.concatenate(c) for c in zip(*parts)]
     return EECPopulation(n_per_star=n, n_stars=len(catalog), star_index=cols[0].astype(np.int64),
                          semi_major_axis_au=cols[1], radius_rearth=cols[2],
                          phase_angle_rad=cols[3], separation_arcsec=cols[4],
-                         flux_ratio=cols[5], seed=int(seed))
+                         flux_ratio=cols[5], seed=int(seed), n_epochs=n_ep)

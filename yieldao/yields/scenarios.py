@@ -88,7 +88,8 @@ def _prune(catalog, pop: EECPopulation, cmaps, floor_min, p) -> tuple:
     phot = planet_photometry(catalog, best_map, p, population=pop)
     prof = contrast_profiles(best_map, len(catalog), static=True, p=p)
     t_det, _ = planet_times_s(phot, prof, floor_min, max_detection_s=0.0)  # t_det only
-    keep = t_det <= p.max_single_observation_s
+    ne = pop.n_epochs  # keep a planet with all its epochs if any epoch is detectable
+    keep = np.repeat((t_det <= p.max_single_observation_s).reshape(-1, ne).any(axis=1), ne)
     fields = {f.name: getattr(pop, f.name)[keep] for f in dataclasses.fields(pop)
               if isinstance(getattr(pop, f.name), np.ndarray)}
     return dataclasses.replace(pop, **fields), int((~keep).sum())
@@ -111,7 +112,8 @@ def prepare(contrast_map: ContrastMap, *, catalog: StarCatalog | None = None,
     cat = exclude_close_binaries(cat, params.exclude_binaries_within_arcsec)
     if no_ao_map is not None:
         _check_same_optics(contrast_map, no_ao_map)
-    pop = draw_eec_population(cat, params, field_arcsec=field_of_view_arcsec(params))
+    pop = draw_eec_population(cat, params, field_arcsec=field_of_view_arcsec(params),
+                              n_epochs=params.detection_epochs)
     maps = [contrast_map] + ([no_ao_map] if no_ao_map is not None else [])
     pop, pruned = _prune(cat, pop, maps, min(floors), params)
     phot = planet_photometry(cat, contrast_map, params, population=pop)
