@@ -101,13 +101,19 @@ def test_votable_and_fits_catalogues_with_units_are_converted(tmp_path):
 def test_contrast_map_fits_round_trip_is_self_describing(tmp_path):
     from astropy.io import fits
 
+    import dataclasses
     cm = example_contrast_map()
+    cm = dataclasses.replace(cm, dark_hole_mean=cm.raw_contrast.mean(axis=1),
+                             static_dark_hole_mean=float(cm.static_contrast.mean()))
     path = to_fits(cm, tmp_path / "map.fits")
     back = from_fits(path)
     for name in ("separation_lod", "magnitudes", "raw_contrast", "static_contrast",
                  "core_throughput", "core_area_lod2"):
         np.testing.assert_array_equal(getattr(back, name), getattr(cm, name))
     assert back.wavelength_m == cm.wavelength_m and back.label == cm.label
+    np.testing.assert_array_equal(back.dark_hole_mean, cm.dark_hole_mean)
+    # a FITS header card keeps 16 significant digits
+    assert back.static_dark_hole_mean == pytest.approx(cm.static_dark_hole_mean, rel=1e-14)
     assert back.metadata["alpha"] == cm.metadata["alpha"]
     hdr = fits.getheader(path)
     assert hdr["YAO_PROD"] == "ContrastMap" and hdr["WAVELEN"] == pytest.approx(550e-9)

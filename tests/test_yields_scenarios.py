@@ -176,3 +176,12 @@ def test_pruning_is_exact_with_several_epochs(nearby):
     b = allocate(completeness_curves(s.photometry, prof, 0.5, p3), p3)
     assert a.yield_eecs == pytest.approx(b.yield_eecs, rel=1e-12)
     assert s.n_planets_pruned > 0
+
+
+def test_maps_with_dark_hole_means_are_accepted(nearby):
+    cm = example_contrast_map()
+    cm = dataclasses.replace(cm, dark_hole_mean=cm.raw_contrast.mean(axis=1),
+                             static_dark_hole_mean=float(cm.static_contrast.mean()))
+    s = prepare(cm, catalog=nearby.subset(nearby.distance_pc < 5, "x"),
+                params=dataclasses.replace(P, n_planets_per_star=200))
+    assert run_scenarios(s, (0.5,), ("stable", "ngs"))[0].yield_eecs > 0

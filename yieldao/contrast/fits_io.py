@@ -11,13 +11,15 @@ Primary HDU
     separation_lod [lambda/D], static_contrast, core_throughput, core_area_lod2
     [(lambda/D)^2], with TUNITs.
 ``MAGNITUDES`` binary table
-    magnitude [mag] (guide-star V magnitude).
+    magnitude [mag] (guide-star V magnitude); dark_hole_mean (normalised intensity,
+    per magnitude) when the map has it. Header STATDHM = static_dark_hole_mean.
 
 Written atomically (:func:`yieldao._io.atomic_path`). Reading checks the product tag,
 shapes and units, and raises :class:`~yieldao.errors.InputError` otherwise.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -59,9 +61,16 @@ def to_fits(cmap: ContrastMap, path) -> Path:
                             array=np.asarray(getattr(cmap, n), dtype=np.float64))
                 for n, u in _SEP_COLUMNS]
     sep = fits.BinTableHDU.from_columns(sep_cols, name="SEPARATION")
-    mag = fits.BinTableHDU.from_columns(
-        [fits.Column(name="magnitude", format="D", unit="mag",
-                     array=np.asarray(cmap.magnitudes, dtype=np.float64))], name="MAGNITUDES")
+    mag_cols = [fits.Column(name="magnitude", format="D", unit="mag",
+                            array=np.asarray(cmap.magnitudes, dtype=np.float64))]
+    dhm = getattr(cmap, "dark_hole_mean", None)
+    if dhm is not None:
+        mag_cols.append(fits.Column(name="dark_hole_mean", format="D",
+                                    array=np.asarray(dhm, dtype=np.float64)))
+    sdhm = getattr(cmap, "static_dark_hole_mean", None)
+    if sdhm is not None:
+        h["STATDHM"] = (float(sdhm), "dark-hole mean of |E0|^2")
+    mag = fits.BinTableHDU.from_columns(mag_cols, name="MAGNITUDES")
     path = Path(path)
     with atomic_path(path) as tmp:
         fits.HDUList([prim, sep, mag]).writeto(tmp, overwrite=True)
@@ -90,7 +99,14 @@ def from_fits(path) -> ContrastMap:
                     raise InputError(f"{str(path)!r}: column {name} has unit {col.unit!r}, "
                                      f"expected {unit!r}")
                 cols[name] = np.array(sep_tab[name], dtype=np.float64)
-            mags = np.array(hdul["MAGNITUDES"].data["magnitude"], dtype=np.float64)
+            mtab = hdul["MAGNITUDES"]
+            mags = np.array(mtab.data["magnitude"], dtype=np.float64)
+            optional = {}
+            if "dark_hole_mean" in mtab.columns.names:
+                optional["dark_hole_mean"] = np.array(mtab.data["dark_hole_mean"],
+                                                      dtype=np.float64)
+            if "STATDHM" in h:
+                optional["static_dark_hole_mean"] = float(h["STATDHM"])
             meta = json.loads(h.get("METAJSON", "{}"))
             wavelength = float(h["WAVELEN"])
             diameter = float(h["DIAMETR"])
@@ -104,4 +120,6 @@ def from_fits(path) -> ContrastMap:
                        raw_contrast=raw, static_contrast=cols["static_contrast"],
                        core_throughput=cols["core_throughput"],
                        core_area_lod2=cols["core_area_lod2"], wavelength_m=wavelength,
-                       diameter_m=diameter, label=label, metadata=meta)
+                       diameter_m=diameter, label=label, metadata=meta,
+                       **{k: v for k, v in optional.items()
+                          if k in {f.name for f in dataclasses.fields(ContrastMap)}})

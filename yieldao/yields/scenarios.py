@@ -83,8 +83,10 @@ def _prune(catalog, pop: EECPopulation, cmaps, floor_min, p) -> tuple:
     cm0 = cmaps[0]
     best = np.minimum.reduce([m.raw_contrast.min(axis=0) for m in cmaps]
                              + [cm0.static_contrast])
+    per_mag = {f.name: None for f in dataclasses.fields(cm0)
+               if f.name in ("dark_hole_mean", "static_dark_hole_mean")}
     best_map = dataclasses.replace(cm0, raw_contrast=best[None, :], magnitudes=np.zeros(1),
-                                   static_contrast=best)
+                                   static_contrast=best, **per_mag)
     phot = planet_photometry(catalog, best_map, p, population=pop)
     prof = contrast_profiles(best_map, len(catalog), static=True, p=p)
     t_det, _ = planet_times_s(phot, prof, floor_min, max_detection_s=0.0)  # t_det only
