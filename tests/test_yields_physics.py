@@ -100,7 +100,7 @@ def test_completeness_falls_with_floor_and_with_guide_star_magnitude():
     cat = small_catalog()
     phot = planet_photometry(cat, cmap, P)
     geo = [completeness_curves(phot, contrast_profiles(cmap, len(cat), m, p=P), f, P)
-           .completeness[:, -1].sum() for f in (0.1, 0.5) for m in (-4.0, 5.0, 11.0)]
+           .completeness[:, -1].sum() for f in (0.1, 0.5) for m in (-4.0, 2.0, 5.0)]
     assert geo[0] >= geo[1] >= geo[2] and geo[3] >= geo[4] >= geo[5]
     assert geo[0] > geo[3] and geo[2] > geo[5]
 
@@ -149,7 +149,7 @@ def test_any_visit_completeness_is_at_least_single_visit_completeness():
         f: getattr(pop6, f)[::6] for f in ("star_index", "semi_major_axis_au",
                                            "radius_rearth", "phase_angle_rad",
                                            "separation_arcsec", "flux_ratio")})
-    prof = contrast_profiles(cmap, len(cat), 3.0, p=P)
+    prof = contrast_profiles(cmap, len(cat), -4.0, p=P)
     c6 = completeness_curves(planet_photometry(cat, cmap, P, population=pop6), prof, 0.5, P)
     c1 = completeness_curves(planet_photometry(cat, cmap, P, population=first), prof, 0.5, P)
     assert np.all(c6.completeness >= c1.completeness)

@@ -129,11 +129,11 @@ def test_scenario_errors_are_clear(setup):
 
 
 def test_regression_reduced_catalogue_yields(results):
-    # Pinned from the first run of this engine (commit "yields: package exports ...",
-    # seed 20220613, 1000 EECs/star, ExoCat-1 within 9 pc minus close binaries = 123 stars,
-    # 0.25 yr, example maps). Changes in physics or defaults should move these on purpose.
-    pinned = {("stable", 0.5): 8.44104, ("no-ao", 0.5): 2.62944,
-              ("stable", 0.1): 8.58432, ("no-ao", 0.1): 5.09712}
+    # Pinned from a run of this engine (after the example maps took the series-C open-loop
+    # level from Table 1; seed 20220613, 1000 EECs/star, ExoCat-1 within 9 pc minus close
+    # binaries = 123 stars, 0.25 yr). Changes in physics or defaults move these on purpose.
+    pinned = {("stable", 0.5): 8.44104, ("no-ao", 0.5): 1.39752,
+              ("stable", 0.1): 8.58432, ("no-ao", 0.1): 3.93432}
     for (name, f), value in pinned.items():
         assert _get(results, name, f).yield_eecs == pytest.approx(value, rel=1e-4)
 

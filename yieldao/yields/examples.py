@@ -4,15 +4,29 @@ These are *not* results of the contrast stage: they are smooth maps shaped like 
 paper's case (section 4.2-4.3): a static APLC dark hole of ~1e-10, a dynamic part that an
 AO loop keeps small for a bright guide star and that grows with magnitude as the WFS
 photon noise grows (residual ~ N_ph^-alpha), capped at the open-loop level of a ~100 pm
-RMS series C; the core throughput ~0.3 falls inside ~4 lambda/D.
+RMS series C (Table 1 modes in quadrature); the core throughput ~0.3 falls inside
+~4 lambda/D. The AO-corrected level vs magnitude is a guess (power law) until the AO and
+contrast stages deliver real maps.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..contrast.products import ContrastMap
+from ..defaults import table1_rows
 
-__all__ = ["example_contrast_map", "example_open_loop_map"]
+__all__ = ["example_contrast_map", "example_open_loop_map", "table1_open_loop_dynamic"]
+
+
+def table1_open_loop_dynamic(series: str = "C") -> float:
+    """Open-loop dynamic contrast of a series from the paper's Table 1 (``table:modeParams``):
+    sum over modes of (RMS_i / 10 pm)^2 x RMS|dE_i|^2(10 pm) -- the contrast change is
+    quadratic in the mode amplitude. Series C: 5.5e-9."""
+    return float(sum((rms / 10.0) ** 2 * de2 * 1e-10
+                     for _, rms, _, de2 in table1_rows(series)))
+
+
+_OPEN_C = table1_open_loop_dynamic("C")
 
 
 def _static(sep: np.ndarray, level: float) -> np.ndarray:
@@ -25,7 +39,7 @@ def _throughput(sep: np.ndarray, peak: float) -> np.ndarray:
 
 
 def example_contrast_map(*, static_level: float = 1e-10, dynamic_at_m4: float = 1e-12,
-                         alpha: float = 0.75, open_loop_dynamic: float = 3e-9,
+                         alpha: float = 0.75, open_loop_dynamic: float = _OPEN_C,
                          magnitudes=None, separation_lod=None,
                          core_throughput_peak: float = 0.3) -> ContrastMap:
     """AO-corrected map: raw = static + min(open loop, d(-4) 10^(0.4 alpha (m + 4))).
@@ -39,7 +53,8 @@ def example_contrast_map(*, static_level: float = 1e-10, dynamic_at_m4: float = 
     alpha : float
         Photon-noise exponent: the residual scales as N_ph^-alpha.
     open_loop_dynamic : float
-        Dynamic contrast without AO (the cap: an AO loop can be switched off).
+        Dynamic contrast without AO (the cap: an AO loop can be switched off); default
+        series C from Table 1, :func:`table1_open_loop_dynamic`.
     """
     mags = np.arange(-4.0, 11.01, 0.5) if magnitudes is None else np.asarray(magnitudes,
                                                                               dtype=float)
@@ -60,7 +75,7 @@ def example_contrast_map(*, static_level: float = 1e-10, dynamic_at_m4: float = 
                                  "alpha": alpha, "open_loop_dynamic": open_loop_dynamic})
 
 
-def example_open_loop_map(*, static_level: float = 1e-10, open_loop_dynamic: float = 3e-9,
+def example_open_loop_map(*, static_level: float = 1e-10, open_loop_dynamic: float = _OPEN_C,
                           separation_lod=None) -> ContrastMap:
     """The same telescope without AO: raw contrast independent of magnitude."""
     m = example_contrast_map(static_level=static_level, open_loop_dynamic=open_loop_dynamic,
