@@ -1,4 +1,18 @@
-"""``yieldao yield``: optimised exoEarth yields for a contrast map (paper section 4.3)."""
+"""``yieldao yield``: optimised exoEarth yields for a contrast map (paper section 4.3).
+
+Example::
+
+    yieldao yield --contrast contrast_C_predictive.fits \
+        --contrast-no-ao contrast_C_open.fits --floor 0.5,0.1 \
+        --scenario stable,lgs,no-ao,ngs-weighted,ngs --out yields-C
+
+Writes ``summary.csv`` (scenario, floor fraction, LGS magnitude, absolute and relative
+yield, targets, LP bound, gap), ``allocations.csv`` (per observed star and scenario:
+V, distance, visits, exposure per visit, total time, completeness, expected EECs,
+characterisation time), ``dropped_stars.csv`` (catalogue rows rejected, with reasons),
+``relative_yield_vs_lgs_magnitude.png`` (as the paper's Figure 11) and
+``targets_distance_v.png``.
+"""
 from __future__ import annotations
 
 import dataclasses
