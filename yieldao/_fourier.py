@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["centered_coords", "mft_matrices", "mft", "imft"]
+__all__ = ["centered_coords", "mft_matrices", "mft", "imft", "fourier_matrix"]
 
 
 def centered_coords(n: int, pitch: float = 1.0) -> np.ndarray:
@@ -63,3 +63,17 @@ def imft(field: np.ndarray, n_pupil: int, focal_extent_lod: float,
     ay, ax = mft_matrices(n_pupil, m, focal_extent_lod, pupil_fraction)
     scale = (focal_extent_lod / m) ** 2 * n_pupil ** 2 / pupil_fraction ** 2
     return scale * (ay.conj().T @ field @ ax.conj())
+
+
+def fourier_matrix(u_lod: np.ndarray, x_d: np.ndarray, dx_d: float) -> np.ndarray:
+    """Matrix of the 1-D Fourier integral between arbitrary sample positions.
+
+    ``F @ f`` approximates ``integral f(x) exp(-2 pi i u x) dx`` by the midpoint sum
+    ``sum_j f(x_j) exp(-2 pi i u x_j) dx``: ``u_lod`` are focal coordinates in lambda/D
+    at the wavelength considered, ``x_d`` pupil coordinates in units of D and ``dx_d``
+    their pitch. With ``dx_d = 1/n`` and ``x_d = centered_coords(n, 1/n)`` this is the
+    matrix of :func:`mft_matrices`; the inverse transform is ``F.conj().T * du`` applied
+    to focal samples of pitch ``du``.
+    """
+    return np.exp(-2j * np.pi * np.outer(np.asarray(u_lod, float),
+                                         np.asarray(x_d, float))) * dx_d

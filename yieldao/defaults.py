@@ -131,8 +131,38 @@ class CoronagraphParams:
     fpm_radius_mas: float = 26.5
     lyot_inner_fraction: float = 0.12
     lyot_outer_fraction: float = 0.982
+    #: Diameter the Lyot-stop fractions refer to [m]: the inscribed diameter, as in the
+    #: STScI LUVOIR-A APLC designs (aplc-optimization, ``lyot_ref_diam = 13.5``).
+    lyot_reference_diameter_m: float = 13.5
     dark_hole_inner_lod: float = 3.5
     dark_hole_outer_lod: float = 12.0
+    # --- compact-model numerics (paper silent; choices documented in yieldao.coronagraph.aplc)
+    #: Science-image sampling [px per lambda0/D] and half-width [lambda0/D] (covers the 12
+    #: lambda/D OWA with margin; 3 px per lambda/D > Nyquist for intensities).
+    image_sampling_px_per_lod: float = 3.0
+    image_half_width_lod: float = 13.0
+    #: Sampling of the occulting-mask plane [px per lambda0/D] and anti-aliasing
+    #: supersampling of the mask edge (Babinet/Soummer trick, Soummer et al. 2007).
+    fpm_sampling_px_per_lod: float = 12.0
+    fpm_supersampling: int = 8
+    #: Photometric core for throughput: "aperture" (radius below, AYO habit, Stark et al.
+    #: 2014 use 0.7 lambda/D) or "halfmax" (pixels above half the off-axis PSF peak).
+    core_definition: str = "aperture"
+    core_radius_lod: float = 0.7
+    throughput_max_separation_lod: float = 16.0
+    throughput_step_lod: float = 0.25
+    # --- apodizer LP design (Zimmerman et al. 2016 formulation; sizes measured in
+    # benchmarks/coronagraph.py). Band, contrast and wavelengths of the STScI LUVOIR-A
+    # small-mask survey (aplc-optimization: BW 10 %, 5 wavelengths, 1e-10); a 20 % band
+    # with this mask / Lyot stop leaves < 1 % transmission (measured, see data/*.md).
+    design_bandwidth_fraction: float = 0.10
+    design_n_wavelengths: int = 5
+    #: Apodizer cells of design_block x design_block pupil pixels (LP size of a 64-cell
+    #: design, constraints exact on the 128-pixel pupil).
+    design_block: int = 2
+    design_contrast: float = 1e-10
+    design_image_sampling_px_per_lod: float = 2.0
+    design_solver: str = "HIGHS"
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,355 @@
+"""Compact forward model of the LUVOIR-A narrow-field apodized pupil Lyot coronagraph.
+
+Paper section 2.3 (``subsec:Modal_Contrast``): "compact" model, i.e. every aberration is
+in the entrance pupil and only Fourier propagation separates the planes
+
+    entrance pupil P exp(2 pi i OPD / lambda)  x  apodizer A
+      -> occulting mask (opaque disk of 26.5 mas radius = 3.5 lambda0/D)
+      -> Lyot stop (annulus 12 % / 98.2 % of D)
+      -> science focal plane (grid in lambda0/D at band centre),
+
+polychromatic over a 20 % band at 550 nm. Every Fourier transform is a matrix Fourier
+transform (Soummer et al. 2007, Opt. Express 15, 15935), and the opaque mask is applied
+with Babinet's principle (the field after an opaque disk is the incident field minus the
+field transmitted by a hole of the same size), so that only the small disk region of the
+mask plane is ever sampled.
+
+Normalisation: fields are divided, at each wavelength, by the peak amplitude of the
+unocculted PSF (same apodizer and Lyot stop, no mask, no aberration), so ``|E|^2`` is the
+normalised intensity ("contrast") of the paper.
+
+Choices where the paper is silent (defaults in :class:`yieldao.defaults.CoronagraphParams`):
+
+* wavelengths: ``n_wavelengths`` values equally spaced over the band, end points
+  included; band averages are equal-weight means (flat stellar spectrum across the band);
+* D is the circumscribed diameter (the pupil array's width) and lambda/D refers to it;
+  the Lyot-stop fractions (12 % / 98.2 %) refer to the inscribed diameter 13.5 m, as in
+  the STScI LUVOIR-A APLC survey the paper's design comes from (aplc-optimization,
+  ``lyot_ref_diam = 13.5``); the Lyot stop has no struts (pupil without struts);
+* the occulting mask is fixed in angle, so in lambda/D it scales as lambda0/lambda; its
+  edge is anti-aliased by supersampling; mask plane sampled at ``fpm_sampling_px_per_lod``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._fourier import centered_coords, fourier_matrix
+from ..defaults import MAS_PER_RAD, CoronagraphParams
+from ..errors import InputError, check_finite, check_in_range, check_integer, check_positive
+
+__all__ = ["APLC", "make_aplc", "band_wavelengths_m", "annulus", "fpm_radius_lod",
+           "dark_hole_mask", "lyot_stop"]
+
+
+def band_wavelengths_m(center_m: float, bandwidth_fraction: float, n: int) -> np.ndarray:
+    """``n`` wavelengths equally spaced over ``center * (1 +- bandwidth / 2)``, ends included.
+
+    A single wavelength (``n = 1``) is the band centre (monochromatic model).
+    """
+    check_positive("band_center_m", center_m)
+    check_in_range("bandwidth_fraction", bandwidth_fraction, 0.0, 1.0, high_inclusive=False)
+    n = check_integer("n_wavelengths", n, 1, 101)
+    if n == 1:
+        return np.array([float(center_m)])
+    return center_m * (1.0 + bandwidth_fraction * np.linspace(-0.5, 0.5, n))
+
+
+def fpm_radius_lod(params: CoronagraphParams, diameter_m: float) -> float:
+    """Occulting-mask radius in lambda0/D at band centre (26.5 mas -> 3.50 lambda/D)."""
+    lod_mas = params.band_center_m / diameter_m * MAS_PER_RAD
+    return params.fpm_radius_mas / lod_mas
+
+
+def annulus(coords: np.ndarray, inner: float, outer: float, supersampling: int = 1,
+            pitch: float | None = None) -> np.ndarray:
+    """Area fraction of each pixel of a square grid inside ``inner <= r <= outer``.
+
+    ``coords`` are the 1-D pixel-centre coordinates (same on both axes); with
+    ``supersampling > 1`` every pixel is split into ``s x s`` sub-pixels (anti-aliased edge).
+    """
+    coords = np.asarray(coords, float)
+    if pitch is None:
+        pitch = coords[1] - coords[0] if coords.size > 1 else 1.0
+    s = int(supersampling)
+    sub = (np.arange(s) - (s - 1) / 2.0) * pitch / s
+    c = (coords[:, None] + sub[None, :]).ravel()
+    r = np.hypot(c[None, :], c[:, None])
+    inside = ((r >= inner) & (r <= outer)).astype(float)
+    n = coords.size
+    return inside.reshape(n, s, n, s).mean(axis=(1, 3))
+
+
+def lyot_stop(n_pixels: int, inner_fraction: float, outer_fraction: float,
+              reference_fraction: float = 1.0, supersampling: int = 8) -> np.ndarray:
+    """Annular Lyot stop on the pupil grid (anti-aliased).
+
+    Inner and outer diameters are ``inner_fraction`` and ``outer_fraction`` of a reference
+    diameter that is ``reference_fraction`` of the array width D (13.5 / 15 for the
+    LUVOIR-A inscribed diameter, the convention of the STScI APLC designs).
+    """
+    check_in_range("lyot_outer_fraction", outer_fraction, 0.0, 1.0, low_inclusive=False)
+    check_in_range("lyot_inner_fraction", inner_fraction, 0.0, outer_fraction,
+                   high_inclusive=False)
+    check_in_range("lyot reference fraction", reference_fraction, 0.0, 1.0,
+                   low_inclusive=False)
+    x = centered_coords(n_pixels, 1.0 / n_pixels)
+    return annulus(x, inner_fraction * reference_fraction / 2,
+                   outer_fraction * reference_fraction / 2, supersampling)
+
+
+def dark_hole_mask(u_lod: np.ndarray, inner_lod: float, outer_lod: float) -> np.ndarray:
+    """Boolean dark-hole annulus on the science grid (pixel centres, no anti-aliasing)."""
+    r = np.hypot(u_lod[None, :], u_lod[:, None])
+    return (r >= inner_lod) & (r <= outer_lod)
+
+
+def _sandwich(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``a[k] @ x[..., k, :, :] @ a[k].T`` for every wavelength k, as two large GEMMs.
+
+    a : (K, p, q); x : (..., K, q, q) -> (..., K, p, p). Broadcasting ``a @ x @ a.T``
+    over the stack is ~15x slower in numpy (non-contiguous batched BLAS calls), hence the
+    flattening: the stack is folded into the matrix dimension of each product.
+    """
+    lead = x.shape[:-3]
+    n_wl, p, q = a.shape
+    xk = np.moveaxis(x.reshape((-1, n_wl, q, q)), 1, 0)      # (K, B, q, q)
+    b = xk.shape[1]
+    out = np.empty((n_wl, b, p, p), np.result_type(a, x))
+    for k in range(n_wl):
+        y = (xk[k].reshape(b * q, q) @ a[k].T).reshape(b, q, p)
+        y = np.ascontiguousarray(y.transpose(1, 0, 2)).reshape(q, b * p)
+        out[k] = (a[k] @ y).reshape(p, b, p).transpose(1, 0, 2)
+    return np.moveaxis(out, 0, 1).reshape(lead + (n_wl, p, p))
+
+
+@dataclass(frozen=True)
+class APLC:
+    """A compact APLC with its propagation matrices precomputed for every wavelength.
+
+    Build it with :func:`make_aplc`. Pupil-plane arrays are (N, N) on the pupil grid (pitch
+    D/N); science-plane arrays are (M, M) on ``image_lod`` (lambda0/D at band centre).
+
+    Attributes
+    ----------
+    pupil_transmission, apodizer, lyot : (N, N) float64
+        Entrance-pupil amplitude transmission, apodizer transmission in [0, 1], Lyot stop.
+    wavelengths_m : (n_wl,) float64
+    band_center_m : float
+    fpm_radius_lod : float
+        Mask radius in lambda0/D.
+    fpm_lod : (m,) float64
+        Mask-plane sample coordinates [lambda0/D].
+    fpm_mask : (m, m) float64
+        Transmission of the *hole* used by Babinet's trick (1 inside the disk).
+    image_lod : (M,) float64
+        Science-plane sample coordinates [lambda0/D].
+    a_fpm, b_fpm, a_img : complex128 arrays
+        (n_wl, m, N) pupil -> mask plane, (n_wl, N, m) mask plane -> Lyot plane,
+        (n_wl, M, N) Lyot plane -> science plane.
+    peak_amplitude : (n_wl,) float64
+        On-axis amplitude of the unocculted PSF (normalisation of every field).
+    """
+
+    pupil_transmission: np.ndarray
+    apodizer: np.ndarray
+    lyot: np.ndarray
+    wavelengths_m: np.ndarray
+    band_center_m: float
+    fpm_radius_lod: float
+    fpm_lod: np.ndarray
+    fpm_mask: np.ndarray
+    image_lod: np.ndarray
+    a_fpm: np.ndarray
+    b_fpm: np.ndarray
+    a_img: np.ndarray
+    peak_amplitude: np.ndarray
+
+    @property
+    def n_pixels(self) -> int:
+        return self.pupil_transmission.shape[0]
+
+    @property
+    def n_wavelengths(self) -> int:
+        return self.wavelengths_m.size
+
+    @property
+    def entrance(self) -> np.ndarray:
+        """Pupil x apodizer amplitude (N, N)."""
+        return self.pupil_transmission * self.apodizer
+
+    # ------------------------------------------------------------------ propagation
+    def lyot_plane(self, field: np.ndarray) -> np.ndarray:
+        """Field just after the Lyot stop for fields just after the apodizer.
+
+        field : (..., n_wl, N, N) complex -> (..., n_wl, N, N) complex128.
+        """
+        field = np.asarray(field)
+        if field.ndim < 3 or field.shape[-3:] != (self.n_wavelengths,) + self.apodizer.shape:
+            raise InputError(f"field must end with (n_wl, N, N) = "
+                             f"{(self.n_wavelengths,) + self.apodizer.shape}, got {field.shape}")
+        # Babinet: field after the opaque disk = incident - field through a hole of the
+        # same size, so only the hole (a few lambda/D across) is sampled in the mask plane.
+        through_hole = _sandwich(self.a_fpm, field)
+        through_hole *= self.fpm_mask
+        lyot_field = field - _sandwich(self.b_fpm, through_hole)
+        lyot_field *= self.lyot
+        return lyot_field
+
+    def propagate_apodized(self, field: np.ndarray, normalise: bool = True) -> np.ndarray:
+        """Propagate fields already multiplied by the apodizer to the science plane.
+
+        Parameters
+        ----------
+        field : (..., n_wl, N, N) complex
+            Field just after the apodizer, one plane per wavelength.
+        normalise : bool
+            Divide by :attr:`peak_amplitude` (normalised-intensity units).
+
+        Returns
+        -------
+        (..., n_wl, M, M) complex128
+        """
+        image = _sandwich(self.a_img, self.lyot_plane(field))
+        if normalise:
+            image /= self.peak_amplitude[:, None, None]
+        return image
+
+    def propagate_opd(self, opd_m: np.ndarray) -> np.ndarray:
+        """Normalised science field for entrance-pupil OPD maps (exact, non-linear).
+
+        Parameters
+        ----------
+        opd_m : (..., N, N) float
+            OPD [m] in the entrance pupil (values outside the pupil are irrelevant).
+
+        Returns
+        -------
+        (..., n_wl, M, M) complex128
+        """
+        opd = self._check_pupil_stack("opd_m", opd_m)
+        k = 2.0 * np.pi / self.wavelengths_m
+        phase = np.exp(1j * k[:, None, None] * opd[..., None, :, :])
+        return self.propagate_apodized(self.entrance * phase)
+
+    def unaberrated_field(self) -> np.ndarray:
+        """E0: normalised science field of the perfect telescope, (n_wl, M, M)."""
+        field = np.broadcast_to(self.entrance.astype(complex),
+                                (self.n_wavelengths,) + self.entrance.shape)
+        return self.propagate_apodized(np.array(field))
+
+    def field_sensitivities(self, modes: np.ndarray, chunk: int = 10) -> np.ndarray:
+        """dE_i = dE/da_i at a = 0 for OPD modes Z_i: the analytic first-order term.
+
+        ``E(a) = L[P A exp(2 pi i a Z / lambda)] = E0 + a L[P A (2 pi i Z / lambda)] + O(a^2)``
+        (L is the linear propagation), so dE_i is exact in the linear regime of the paper's
+        appendix ``long_exp_contrast``; units: normalised field per metre of coefficient.
+
+        Parameters
+        ----------
+        modes : (n_modes, N, N) float
+            Dimensionless OPD modes (coefficients in metres).
+        chunk : int
+            Modes propagated at once (bounds memory to ~chunk x n_wl x N^2 x 16 bytes x 4).
+
+        Returns
+        -------
+        (n_modes, n_wl, M, M) complex128
+        """
+        modes = self._check_pupil_stack("modes", modes)
+        if modes.ndim != 3:
+            raise InputError(f"modes must be (n_modes, N, N), got shape {modes.shape}")
+        k = 2.0 * np.pi / self.wavelengths_m
+        out = np.empty((modes.shape[0], self.n_wavelengths) + (self.image_lod.size,) * 2,
+                       complex)
+        for start in range(0, modes.shape[0], chunk):
+            z = modes[start:start + chunk]
+            field = (1j * k[:, None, None]) * (self.entrance * z)[:, None, :, :]
+            out[start:start + chunk] = self.propagate_apodized(field)
+        return out
+
+    def _check_pupil_stack(self, name, value) -> np.ndarray:
+        arr = check_finite(name, value)
+        if arr.ndim < 2 or arr.shape[-2:] != self.pupil_transmission.shape:
+            raise InputError(f"{name} must end with the pupil shape "
+                             f"{self.pupil_transmission.shape}, got shape {arr.shape}")
+        return arr.astype(float, copy=False)
+
+
+def make_aplc(pupil_transmission: np.ndarray, apodizer: np.ndarray | None = None,
+              params: CoronagraphParams = CoronagraphParams(), *, diameter_m: float = 15.0,
+              wavelengths_m: np.ndarray | None = None,
+              image_sampling_px_per_lod: float | None = None,
+              image_half_width_lod: float | None = None) -> APLC:
+    """Build the compact APLC model for a pupil and an apodizer.
+
+    Parameters
+    ----------
+    pupil_transmission : (N, N) float
+        Entrance-pupil amplitude transmission in [0, 1] (e.g. ``Pupil.transmission``).
+    apodizer : (N, N) float, optional
+        Apodizer transmission in [0, 1] on the same grid; None = clear (a plain Lyot
+        coronagraph).
+    params : CoronagraphParams
+        Band, mask, Lyot stop and sampling (paper section 2.3 and Table 2).
+    diameter_m : float
+        Width of the pupil array (the circumscribed diameter D) [m].
+    wavelengths_m : array, optional
+        Override the band sampling of ``params``.
+    image_sampling_px_per_lod, image_half_width_lod : float, optional
+        Override the science grid of ``params`` (in lambda0/D).
+    """
+    pupil = check_finite("pupil_transmission", pupil_transmission).astype(float)
+    if pupil.ndim != 2 or pupil.shape[0] != pupil.shape[1]:
+        raise InputError(f"pupil_transmission must be a square 2-D array, got {pupil.shape}")
+    n = pupil.shape[0]
+    check_integer("pupil size N", n, 8, 4096)
+    check_in_range("pupil_transmission", pupil, 0.0, 1.0)
+    if apodizer is None:
+        apod = np.ones_like(pupil)
+    else:
+        apod = check_finite("apodizer", apodizer).astype(float)
+        if apod.shape != pupil.shape:
+            raise InputError(f"apodizer shape {apod.shape} must equal the pupil shape "
+                             f"{pupil.shape} (resample it with load_apodizer)")
+        check_in_range("apodizer", apod, 0.0, 1.0)
+    check_positive("diameter_m", diameter_m)
+    if wavelengths_m is None:
+        wl = band_wavelengths_m(params.band_center_m, params.bandwidth_fraction,
+                                params.n_wavelengths)
+    else:
+        wl = check_finite("wavelengths_m", np.atleast_1d(wavelengths_m)).astype(float)
+        check_positive("wavelengths_m", wl)
+    q_img = params.image_sampling_px_per_lod if image_sampling_px_per_lod is None \
+        else image_sampling_px_per_lod
+    half = params.image_half_width_lod if image_half_width_lod is None \
+        else image_half_width_lod
+    check_positive("image_sampling_px_per_lod", q_img)
+    check_positive("image_half_width_lod", half)
+    check_positive("fpm_sampling_px_per_lod", params.fpm_sampling_px_per_lod)
+    check_integer("fpm_supersampling", params.fpm_supersampling, 1, 64)
+
+    check_positive("lyot_reference_diameter_m", params.lyot_reference_diameter_m)
+    lyot = lyot_stop(n, params.lyot_inner_fraction, params.lyot_outer_fraction,
+                     min(params.lyot_reference_diameter_m / diameter_m, 1.0))
+    x = centered_coords(n, 1.0 / n)                      # pupil, units of D
+    r_fpm = fpm_radius_lod(params, diameter_m)
+    q_fpm = params.fpm_sampling_px_per_lod
+    m_fpm = 2 * int(np.ceil(r_fpm * q_fpm)) + 2
+    w = centered_coords(m_fpm, 1.0 / q_fpm)              # mask plane, lambda0/D
+    hole = annulus(w, 0.0, r_fpm, params.fpm_supersampling)
+    m_img = 2 * int(round(half * q_img))
+    u = centered_coords(m_img, 1.0 / q_img)              # science plane, lambda0/D
+
+    ratio = params.band_center_m / wl                    # lambda0 / lambda
+    a_fpm = np.stack([fourier_matrix(w * r, x, 1.0 / n) for r in ratio])
+    # inverse transform: integral over the mask plane in lambda/D units (pitch r / q_fpm)
+    b_fpm = np.stack([fourier_matrix(w * r, x, 1.0).conj().T * (r / q_fpm) for r in ratio])
+    a_img = np.stack([fourier_matrix(u * r, x, 1.0 / n) for r in ratio])
+    # unocculted PSF peak: on-axis amplitude of the apodized, Lyot-stopped pupil
+    peak = np.full(wl.size, np.sum(pupil * apod * lyot) / n ** 2)
+    if not np.all(peak > 0):
+        raise InputError("apodizer x pupil x Lyot stop transmits no light (unocculted peak 0)")
+    return APLC(pupil, apod, lyot, wl, float(params.band_center_m), float(r_fpm), w, hole,
+                u, a_fpm, b_fpm, a_img, peak)

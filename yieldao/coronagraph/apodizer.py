@@ -1,0 +1,96 @@
+"""Apodizer files: the shipped default design and user-given FITS, resampled to the grid.
+
+An apodizer FITS holds a 2-D transmission array in its primary HDU (or first image
+extension) spanning the same diameter as the pupil array (the circumscribed diameter,
+as the STScI LUVOIR-A APLC files do). It is resampled to the working N x N grid by exact
+area weighting (each output pixel is the mean of the input over its footprint), which
+preserves the integrated transmission for any ratio of sizes.
+"""
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .._io import atomic_path
+from ..errors import InputError, check_finite, check_integer
+
+__all__ = ["DEFAULT_APODIZER", "default_apodizer", "default_apodizer_record",
+           "load_apodizer", "resample_area", "write_apodizer"]
+
+#: Package-data name of the shipped design (made by ``yieldao.coronagraph.design_default``).
+DEFAULT_APODIZER = "aplc_apodizer_default.fits"
+
+
+def _overlap_matrix(n_out: int, n_in: int) -> np.ndarray:
+    """R (n_out, n_in): fraction of output pixel i covered by input pixel j (rows sum to 1)."""
+    edges_out = np.linspace(0.0, 1.0, n_out + 1)
+    edges_in = np.linspace(0.0, 1.0, n_in + 1)
+    lo = np.maximum(edges_out[:-1, None], edges_in[None, :-1])
+    hi = np.minimum(edges_out[1:, None], edges_in[None, 1:])
+    return np.clip(hi - lo, 0.0, None) * n_out
+
+
+def resample_area(image: np.ndarray, n_out: int) -> np.ndarray:
+    """Area-weighted resampling of a square (n, n) image onto (n_out, n_out)."""
+    image = check_finite("apodizer", image).astype(float)
+    if image.ndim != 2 or image.shape[0] != image.shape[1]:
+        raise InputError(f"apodizer must be a square 2-D array, got shape {image.shape}")
+    n_out = check_integer("n_pixels", n_out, 2, 1 << 14)
+    if image.shape[0] == n_out:
+        return image.copy()
+    r = _overlap_matrix(n_out, image.shape[0])
+    return r @ image @ r.T
+
+
+def load_apodizer(path, n_pixels: int) -> np.ndarray:
+    """Read an apodizer FITS and resample it to ``n_pixels``; values must lie in [0, 1]."""
+    from astropy.io import fits
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"apodizer file {str(path)!r} does not exist")
+    try:
+        with fits.open(path) as hdul:
+            data = next((h.data for h in hdul if getattr(h, "data", None) is not None
+                         and np.ndim(h.data) == 2), None)
+            data = None if data is None else np.array(data, float)
+    except Exception as exc:
+        raise InputError(f"cannot read apodizer FITS {str(path)!r}: {exc}") from None
+    if data is None:
+        raise InputError(f"apodizer FITS {str(path)!r} holds no 2-D image")
+    out = resample_area(data, n_pixels)
+    if out.min() < -1e-9 or out.max() > 1 + 1e-9:
+        raise InputError(f"apodizer {str(path)!r} has values outside [0, 1] "
+                         f"(min {out.min():g}, max {out.max():g})")
+    return np.clip(out, 0.0, 1.0)
+
+
+def write_apodizer(path, apodizer: np.ndarray, header: dict | None = None) -> Path:
+    """Write an apodizer FITS atomically (float32 primary HDU, header cards from dict)."""
+    from astropy.io import fits
+    hdu = fits.PrimaryHDU(np.asarray(apodizer, np.float32))
+    for k, v in (header or {}).items():
+        hdu.header["HIERARCH " + k] = v
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        hdu.writeto(tmp, overwrite=True)
+    return path
+
+
+def _data_path(name: str):
+    return resources.files("yieldao").joinpath("data", name)
+
+
+def default_apodizer(n_pixels: int = 128) -> np.ndarray:
+    """The shipped default apodizer resampled to ``n_pixels`` (designed at 128)."""
+    ref = _data_path(DEFAULT_APODIZER)
+    with resources.as_file(ref) as p:
+        return load_apodizer(p, n_pixels)
+
+
+def default_apodizer_record() -> dict:
+    """Design record of the default apodizer (measured throughput and contrast)."""
+    ref = _data_path(DEFAULT_APODIZER.replace(".fits", ".json"))
+    return json.loads(ref.read_text())

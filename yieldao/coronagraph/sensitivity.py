@@ -1,0 +1,97 @@
+"""Build the :class:`ContrastSensitivity` product from a pupil and PCA modes (cached).
+
+Paper section 2.3 (``subsec:Modal_Contrast``): E0 is the unaberrated field of the compact
+APLC and dE_i the field change per metre RMS of PCA mode i (linearised, appendix
+``long_exp_contrast``). The cache is keyed by the content of every input (pupil, modes,
+apodizer, parameters, separations) and the package version; a corrupt or mismatched cache
+file is recomputed.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .._io import NpzCache, content_key
+from ..defaults import CoronagraphParams
+from ..errors import InputError, check_finite
+from .aplc import APLC, dark_hole_mask, make_aplc
+from .products import ContrastSensitivity
+from .throughput import core_throughput
+
+__all__ = ["compute_sensitivity", "throughput_separations_lod"]
+
+CACHE_NAME = "coronagraph-sensitivity"
+
+
+def throughput_separations_lod(params: CoronagraphParams = CoronagraphParams()) -> np.ndarray:
+    """Separations of the throughput curve: 0 to ``throughput_max_separation_lod``."""
+    step = params.throughput_step_lod
+    return np.arange(0.0, params.throughput_max_separation_lod + step / 2, step)
+
+
+def _modes_array(modes) -> np.ndarray:
+    arr = getattr(modes, "modes", modes)
+    arr = check_finite("modes", arr)
+    if arr.ndim != 3:
+        raise InputError(f"modes must be (n_modes, N, N), got shape {arr.shape}")
+    return arr.astype(float)
+
+
+def _build(model: APLC, modes: np.ndarray, params: CoronagraphParams, sep: np.ndarray,
+           diameter_m: float) -> dict:
+    e0 = model.unaberrated_field()
+    de = model.field_sensitivities(modes)
+    thr, area = core_throughput(model, sep, params.core_definition, params.core_radius_lod)
+    dh = dark_hole_mask(model.image_lod, params.dark_hole_inner_lod, params.dark_hole_outer_lod)
+    return {"wavelengths_m": model.wavelengths_m, "image_lod": model.image_lod, "e0": e0,
+            "de_per_m": de, "dark_hole": dh, "separation_lod": sep,
+            "core_throughput": thr, "core_area_lod2": area}
+
+
+def compute_sensitivity(pupil, modes, apodizer: np.ndarray | None,
+                        params: CoronagraphParams = CoronagraphParams(), *,
+                        separations_lod: np.ndarray | None = None,
+                        cache_dir: str | Path | None = None, label: str = "",
+                        metadata: dict | None = None) -> ContrastSensitivity:
+    """E0, dE_i and the throughput curve of the compact APLC for the given modes.
+
+    Parameters
+    ----------
+    pupil : Pupil or (N, N) array
+        Entrance pupil (``Pupil.transmission`` is used); its array spans D.
+    modes : ModalBasis or (n_modes, N, N) array
+        Orthonormal OPD modes (mean of Z_i^2 over the pupil = 1; coefficients in m RMS).
+    apodizer : (N, N) array or None
+        Apodizer transmission on the pupil grid (None = clear).
+    params : CoronagraphParams
+    separations_lod : array, optional
+        Throughput-curve separations (default :func:`throughput_separations_lod`).
+    cache_dir : path, optional
+        Directory of the content-keyed NPZ cache (no caching when None).
+    label, metadata : provenance stored in the product.
+    """
+    transmission = np.asarray(getattr(pupil, "transmission", pupil), float)
+    diameter_m = float(getattr(pupil, "diameter_m", 15.0))
+    z = _modes_array(modes)
+    if z.shape[1:] != transmission.shape:
+        raise InputError(f"modes have shape {z.shape[1:]} per mode, the pupil "
+                         f"{transmission.shape}")
+    sep = throughput_separations_lod(params) if separations_lod is None \
+        else np.atleast_1d(np.asarray(separations_lod, float))
+    model = make_aplc(transmission, apodizer, params, diameter_m=diameter_m)
+    arrays = None
+    if cache_dir is not None:
+        cache = NpzCache(cache_dir)
+        key = content_key(transmission, z, model.apodizer, params, sep, diameter_m)
+        arrays = cache.get(CACHE_NAME, key)
+        if arrays is not None and set(arrays) != {"wavelengths_m", "image_lod", "e0",
+                                                   "de_per_m", "dark_hole", "separation_lod",
+                                                   "core_throughput", "core_area_lod2"}:
+            arrays = None
+    if arrays is None:
+        arrays = _build(model, z, params, sep, diameter_m)
+        if cache_dir is not None:
+            cache.put(CACHE_NAME, key, arrays)
+    return ContrastSensitivity(band_center_m=params.band_center_m, diameter_m=diameter_m,
+                               label=label, metadata=dict(metadata or {}), **arrays)
