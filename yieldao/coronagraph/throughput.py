@@ -23,7 +23,7 @@ import numpy as np
 
 from .._fourier import centered_coords, fourier_matrix
 from ..errors import InputError, check_choice, check_finite, check_positive
-from .aplc import APLC
+from .aplc import APLC, annulus
 
 __all__ = ["core_throughput"]
 
@@ -68,7 +68,7 @@ def core_throughput(model: APLC, separation_lod, definition: str = "aperture",
     v = centered_coords(m, 1.0 / local_sampling)
     du = 1.0 / local_sampling
     ratio = model.band_center_m / model.wavelengths_m
-    in_core = np.hypot(v[None, :], v[:, None]) <= core_radius_lod
+    in_core = annulus(v, 0.0, core_radius_lod, supersampling=8)   # anti-aliased disk
     a_y = np.stack([fourier_matrix(v * r, x, 1.0 / n) for r in ratio])
     energy_in = np.sum(np.abs(model.pupil_transmission) ** 2) / n ** 2
     thr = np.empty(sep.size)

@@ -1,0 +1,93 @@
+"""Core throughput (closed form for a clear circular pupil), cache, apodizer files."""
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.special import j0, j1
+
+from yieldao.coronagraph.aplc import make_aplc
+from yieldao.coronagraph.apodizer import load_apodizer, resample_area, write_apodizer
+from yieldao.coronagraph.sensitivity import CACHE_NAME, compute_sensitivity
+from yieldao.coronagraph.throughput import core_throughput
+from yieldao.defaults import CoronagraphParams
+from yieldao.errors import InputError
+
+from .conftest import disk_pupil, orthonormal_modes
+
+#: Clear Lyot stop spanning the array, so the system is a clear circular telescope with a
+#: small occulting mask (far from the source at 12 lambda/D).
+CLEAR = dataclasses.replace(CoronagraphParams(), lyot_inner_fraction=0.0,
+                            lyot_outer_fraction=1.0, lyot_reference_diameter_m=15.0)
+
+
+#: Disk pupil of 0.95 D inside the clear stop (so the stop does not clip its grey edge).
+FILL = 0.95
+
+
+@pytest.fixture(scope="module")
+def airy_model():
+    return make_aplc(disk_pupil(128, FILL), None, CLEAR, wavelengths_m=[550e-9])
+
+
+def test_core_throughput_of_a_clear_disk_is_the_airy_encircled_energy(airy_model):
+    # EE(r) = 1 - J0(pi r)^2 - J1(pi r)^2 (r in lambda/D' for the pupil diameter D')
+    thr, area = core_throughput(airy_model, [12.0], "aperture", 0.7)
+    r = 0.7 * FILL
+    ee = 1 - j0(np.pi * r) ** 2 - j1(np.pi * r) ** 2
+    assert thr[0] == pytest.approx(ee, rel=0.005)
+    assert area[0] == pytest.approx(np.pi * 0.49)
+
+
+def test_halfmax_core_of_an_airy_psf(airy_model):
+    # half-maximum radius of the Airy pattern: 0.5145 lambda/D'
+    thr, area = core_throughput(airy_model, [12.0], "halfmax", local_sampling=16)
+    r = 0.5145 / FILL
+    assert area[0] == pytest.approx(np.pi * r ** 2, rel=0.05)
+    ee = 1 - j0(np.pi * 0.5145) ** 2 - j1(np.pi * 0.5145) ** 2
+    assert thr[0] == pytest.approx(ee, rel=0.05)
+
+
+def test_occulting_mask_blocks_a_source_behind_it(airy_model):
+    thr, _ = core_throughput(airy_model, [0.0, 12.0])
+    assert thr[0] < 1e-2 * thr[1]
+
+
+def test_sensitivity_cache_is_reused_and_corrupt_files_recomputed(tmp_path):
+    pupil = disk_pupil(32, 0.9)
+    modes = orthonormal_modes(pupil, 2)
+    kw = dict(separations_lod=[5.0], cache_dir=tmp_path)
+    p = dataclasses.replace(CoronagraphParams(), n_wavelengths=2)
+    first = compute_sensitivity(pupil, modes, None, p, **kw)
+    files = list(tmp_path.glob(f"{CACHE_NAME}-*.npz"))
+    assert len(files) == 1
+    stamp = files[0].stat().st_mtime_ns
+    again = compute_sensitivity(pupil, modes, None, p, **kw)
+    assert files[0].stat().st_mtime_ns == stamp                 # read, not rewritten
+    np.testing.assert_array_equal(again.de_per_m, first.de_per_m)
+    files[0].write_bytes(b"garbage")                            # corrupt -> recompute
+    fixed = compute_sensitivity(pupil, modes, None, p, **kw)
+    np.testing.assert_array_equal(fixed.de_per_m, first.de_per_m)
+    # a changed parameter is a different key, not a stale hit
+    other = compute_sensitivity(pupil, modes, None,
+                                dataclasses.replace(p, fpm_radius_mas=30.0), **kw)
+    assert len(list(tmp_path.glob(f"{CACHE_NAME}-*.npz"))) == 2
+    assert not np.allclose(other.e0, first.e0)
+
+
+def test_user_apodizer_is_resampled_by_area(tmp_path):
+    rng = np.random.default_rng(0)
+    fine = rng.uniform(0, 1, (256, 256))
+    path = write_apodizer(tmp_path / "apod.fits", fine)
+    coarse = load_apodizer(path, 128)
+    np.testing.assert_allclose(coarse, fine.reshape(128, 2, 128, 2).mean(axis=(1, 3)),
+                               rtol=1e-6)   # float32 file
+    odd = resample_area(fine, 100)                               # non-integer ratio
+    assert odd.mean() == pytest.approx(fine.mean(), rel=1e-10)
+
+
+def test_bad_apodizer_files_raise(tmp_path):
+    path = write_apodizer(tmp_path / "hot.fits", 2 * np.ones((16, 16)))
+    with pytest.raises(InputError, match="outside"):
+        load_apodizer(path, 16)
+    with pytest.raises(InputError, match="does not exist"):
+        load_apodizer(tmp_path / "none.fits", 16)

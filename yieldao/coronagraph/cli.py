@@ -1,0 +1,159 @@
+"""``yieldao coronagraph``: E0 and per-mode dE_i of the compact LUVOIR-A APLC.
+
+Thin layer over :func:`yieldao.coronagraph.sensitivity.compute_sensitivity`; writes
+``sensitivity.fits`` (the product), ``mode_sensitivity.csv`` (Table 1, column 3 style),
+``throughput.csv``, ``summary.json`` and PNG figures (Fig. 3 style |dE_i|^2 maps, E0, the
+static contrast profile and the throughput curve).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .._io import atomic_path, atomic_write_bytes
+from ..errors import InputError
+
+COMMAND = "coronagraph"
+HELP = ("compact APLC model: unaberrated field E0 and per-PCA-mode field change dE_i in the "
+        "dark hole (normalised to the unocculted PSF peak), for the long-exposure contrast "
+        "I = |E0|^2 + sum var_i |dE_i|^2")
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--apodizer", default="default", metavar="PATH|default",
+                        help="apodizer FITS (resampled to the pupil grid) or the shipped "
+                             "default design")
+    parser.add_argument("--design", action="store_true",
+                        help="design the apodizer with the LP (coronagraph.design_* config "
+                             "keys) instead of reading one")
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--modes", metavar="DIR",
+                     help="directory holding modes.fits written by `yieldao modes`")
+    src.add_argument("--series", choices=("A", "B", "C"),
+                     help="synthetic series through the wavefront API instead of --modes")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the synthetic series")
+    parser.add_argument("--n-modes", type=int, default=20, help="modes kept (default 20)")
+    parser.add_argument("--cache", metavar="DIR", help="content-keyed cache directory")
+    parser.add_argument("--out", required=True, metavar="DIR")
+
+
+def _read_modes_fits(path: Path):
+    """(modes (n, N, N), mask (N, N) bool, coefficients (n, T) or None) from modes.fits."""
+    from astropy.io import fits
+    if not path.is_file():
+        raise InputError(f"--modes: {str(path)!r} does not exist (run `yieldao modes` first)")
+    try:
+        with fits.open(path) as hdul:
+            modes = np.array(hdul[0].data, float)
+            names = {h.name for h in hdul}
+            if "MASK" not in names:
+                raise InputError(f"{path}: missing extension 'MASK'")
+            mask = np.array(hdul["MASK"].data).astype(bool)
+            coeffs = np.array(hdul["COEFFS"].data, float) if "COEFFS" in names else None
+            series = str(hdul[0].header.get("SERIES", ""))
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(f"cannot read {str(path)!r}: {exc}") from None
+    if modes.ndim != 3 or modes.shape[1:] != mask.shape:
+        raise InputError(f"{path}: modes of shape {modes.shape} do not match the mask "
+                         f"{mask.shape}")
+    return modes, mask, coeffs, series
+
+
+def _pupil(n_pixels: int):
+    try:
+        from ..wavefront.pupil import make_luvoir_a_pupil
+        return make_luvoir_a_pupil(n_pixels, with_struts=False)
+    except ImportError:
+        from .design_default import luvoir_pupil_transmission
+        return luvoir_pupil_transmission(n_pixels)
+
+
+def _inputs(args):
+    """(pupil, modes, coefficients or None, series name)."""
+    if args.modes:
+        modes, mask, coeffs, series = _read_modes_fits(Path(args.modes) / "modes.fits")
+        pupil = _pupil(mask.shape[0])
+        trans = np.asarray(getattr(pupil, "transmission", pupil))
+        if not np.array_equal(trans > 0, mask):
+            raise InputError("modes.fits MASK differs from the LUVOIR-A pupil of the same "
+                             "size; the coronagraph model needs the pupil the modes live on")
+        return pupil, modes, coeffs, series
+    from ..wavefront.pca import pca_decompose
+    from ..wavefront.synthetic import generate_series
+    series = generate_series(args.series, seed=args.seed)
+    basis = pca_decompose(series, args.n_modes)
+    return _pupil(series.mask.shape[0]), basis.modes, basis.coefficients_m, args.series
+
+
+def run(args, config) -> int:
+    from .apodizer import default_apodizer, default_apodizer_record, load_apodizer, write_apodizer
+    from .apodizer_design import design_apodizer
+    from .plots import plot_sensitivity
+    from .sensitivity import compute_sensitivity
+
+    params = config.coronagraph
+    out = Path(args.out)
+    pupil, modes, coeffs, series = _inputs(args)
+    if args.n_modes < 1:
+        raise InputError(f"--n-modes = {args.n_modes} must be >= 1")
+    modes = modes[:args.n_modes]
+    coeffs = None if coeffs is None else coeffs[:args.n_modes]
+    trans = np.asarray(getattr(pupil, "transmission", pupil), float)
+    n = trans.shape[0]
+    meta = {"series": series}
+    if args.design:
+        design = design_apodizer(trans, params, symmetry="x", block=params.design_block)
+        apod = design.apodizer
+        write_apodizer(out / "apodizer.fits", apod)
+        meta.update(apodizer="LP design", design_transmission=design.transmission,
+                    design_solve_time_s=design.solve_time_s)
+    elif args.apodizer == "default":
+        apod = default_apodizer(n)
+        meta.update(apodizer="default", design_record=json.dumps(
+            default_apodizer_record()["design_band"]))
+    else:
+        apod = load_apodizer(args.apodizer, n)
+        meta.update(apodizer=str(args.apodizer))
+    sens = compute_sensitivity(pupil, modes, apod, params, cache_dir=args.cache,
+                               label=f"APLC {series}".strip(), metadata=meta)
+    sens.to_fits(out / "sensitivity.fits")
+    _write_tables(sens, coeffs, series, out)
+    plot_sensitivity(sens, out)
+    print(f"static dark-hole contrast {sens.static_contrast():.3g}; wrote {out}")
+    return 0
+
+
+def _write_tables(sens, coeffs, series, out: Path) -> None:
+    import pandas as pd
+    from ..defaults import table1_rows
+    table = sens.mode_table(10e-12)
+    df = pd.DataFrame({"mode": table["mode"],
+                       "mean_dE2_10pm": table["mean_de2"],
+                       "rms_dE2_10pm": table["rms_de2"],
+                       "mean_dE2_10pm_band": table["mean_de2_band"]})
+    summary = {"static_dark_hole_contrast": sens.static_contrast(),
+               "wavelengths_m": sens.wavelengths_m.tolist()}
+    if coeffs is not None:
+        var = np.mean(coeffs ** 2, axis=1)
+        df["opd_rms_pm"] = np.sqrt(var) * 1e12
+        # dark-hole mean of var_i |dE_i|^2 (band average): mode i's share of the
+        # open-loop long-exposure contrast (eq. MeanContrast_calculation)
+        df["contrast_contribution"] = var * sens.dark_hole_mean(sens.de2_band())
+        summary["open_loop_dark_hole_contrast"] = float(sens.mean_contrast(var))
+    if series in ("A", "B", "C"):
+        paper = {r[0]: r[3] * 1e-10 for r in table1_rows(series)}
+        df["paper_table1_dE2_10pm"] = [paper.get(int(m), np.nan) for m in df["mode"]]
+    with atomic_path(out / "mode_sensitivity.csv") as tmp:
+        df.to_csv(tmp, index=False, float_format="%.6g")
+    thr = pd.DataFrame({"separation_lod": sens.separation_lod,
+                        "core_throughput": sens.core_throughput,
+                        "core_area_lod2": sens.core_area_lod2})
+    with atomic_path(out / "throughput.csv") as tmp:
+        thr.to_csv(tmp, index=False, float_format="%.6g")
+    sep, prof = sens.azimuthal_profile(sens.static_intensity())
+    summary["static_profile"] = {"separation_lod": sep.tolist(), "contrast": prof.tolist()}
+    atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=1) + "\n").encode())
