@@ -6,6 +6,7 @@ import pytest
 
 from yieldao.coronagraph.aplc import make_aplc
 from yieldao.coronagraph.apodizer import default_apodizer, default_apodizer_record
+from yieldao.coronagraph.design_default import luvoir_pupil_transmission
 from yieldao.coronagraph.products import ContrastSensitivity, from_table1
 from yieldao.coronagraph.sensitivity import compute_sensitivity
 from yieldao.defaults import CoronagraphParams, table1_rows
@@ -133,3 +134,29 @@ def test_bad_products_and_variances_raise(sens):
         sens.intensity(-np.ones(sens.n_modes))
     with pytest.raises(InputError, match="non-finite"):
         sens.intensity(np.full(3, np.nan))
+
+
+def test_long_exposure_on_10_modes_matches_direct_propagation_of_series_b(apod128):
+    # paper section 2.3: 10 PCA modes reproduce the direct propagation of series B to
+    # < 1 %; here 240 frames of the synthetic series B, PCA on those frames (zero-mean,
+    # uncorrelated coefficients), formula on the first 10 modes vs exact propagation of
+    # the full OPD maps (all modes, non-linear), dark-hole means over the 10 % band
+    synthetic = pytest.importorskip("yieldao.wavefront.synthetic")
+    pca = pytest.importorskip("yieldao.wavefront.pca")
+    series = synthetic.generate_series("B", seed=3, n_frames=2400)
+    frames = dataclasses.replace(series, opd_m=series.opd_m[::10])     # 240 frames, 6 s
+    basis = pca.pca_decompose(frames, 10)
+    pupil = luvoir_pupil_transmission(frames.mask.shape[0])
+    sens = compute_sensitivity(pupil, basis.modes, apod128, PARAMS10, separations_lod=[6.0])
+    model = make_aplc(pupil, apod128, PARAMS10)
+    opd = frames.opd_m.astype(float) - frames.opd_m.mean(axis=0)
+    total = np.zeros(sens.dark_hole.shape)
+    for start in range(0, opd.shape[0], 40):
+        total += (np.abs(model.propagate_opd(opd[start:start + 40])) ** 2).mean(axis=1).sum(0)
+    direct = sens.dark_hole_mean(total / opd.shape[0])
+    var = np.mean(basis.coefficients_m ** 2, axis=1)
+    formula = sens.mean_contrast(var)
+    static = sens.static_contrast()
+    # measured (seed 3): formula / direct - 1 = see the report; tolerance "a few percent"
+    assert formula == pytest.approx(direct, rel=0.03)
+    assert formula - static == pytest.approx(direct - static, rel=0.05)

@@ -82,8 +82,12 @@ def _inputs(args):
             raise InputError("modes.fits MASK differs from the LUVOIR-A pupil of the same "
                              "size; the coronagraph model needs the pupil the modes live on")
         return pupil, modes, coeffs, series
-    from ..wavefront.pca import pca_decompose
-    from ..wavefront.synthetic import generate_series
+    try:
+        from ..wavefront.pca import pca_decompose
+        from ..wavefront.synthetic import generate_series
+    except ImportError:
+        raise InputError("--series needs the wavefront stage (yieldao.wavefront.synthetic "
+                         "and .pca); use --modes DIR with a modes.fits instead") from None
     series = generate_series(args.series, seed=args.seed)
     basis = pca_decompose(series, args.n_modes)
     return _pupil(series.mask.shape[0]), basis.modes, basis.coefficients_m, args.series

@@ -1,0 +1,52 @@
+"""``yieldao coronagraph`` end to end on a small modes.fits."""
+import numpy as np
+import pandas as pd
+import pytest
+from astropy.io import fits
+
+from yieldao.cli import main
+from yieldao.coronagraph.products import ContrastSensitivity
+
+from .conftest import orthonormal_modes
+
+
+@pytest.fixture(scope="module")
+def modes_dir(tmp_path_factory, pupil128):
+    d = tmp_path_factory.mktemp("modes")
+    modes = orthonormal_modes(pupil128, 3, seed=5)
+    coeffs = np.random.default_rng(1).standard_normal((3, 50)) * 5e-12
+    fits.HDUList([fits.PrimaryHDU(modes),
+                  fits.ImageHDU((pupil128 > 0).astype(np.uint8), name="MASK"),
+                  fits.ImageHDU(coeffs, name="COEFFS")]).writeto(d / "modes.fits")
+    return d
+
+
+def test_cli_writes_the_product_tables_and_figures(modes_dir, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["coronagraph", "--modes", str(modes_dir), "--out", str(out),
+               "--set", "coronagraph.throughput_step_lod=2.0"])
+    assert rc == 0
+    sens = ContrastSensitivity.from_fits(out / "sensitivity.fits")
+    assert sens.n_modes == 3
+    df = pd.read_csv(out / "mode_sensitivity.csv")
+    assert list(df["mode"]) == [1, 2, 3]
+    np.testing.assert_allclose(df["mean_dE2_10pm"], sens.mode_table()["mean_de2"], rtol=1e-5)
+    for name in ("E0.png", "dE_modes.png", "static_profile.png", "throughput.png",
+                 "throughput.csv", "summary.json"):
+        assert (out / name).stat().st_size > 0
+    assert "static dark-hole contrast" in capsys.readouterr().out
+
+
+def test_cli_reports_a_missing_modes_file(tmp_path, capsys):
+    rc = main(["coronagraph", "--modes", str(tmp_path), "--out", str(tmp_path / "o")])
+    assert rc == 2
+    assert "modes.fits" in capsys.readouterr().err
+
+
+def test_cli_rejects_an_apodizer_outside_0_1(modes_dir, tmp_path, capsys):
+    bad = tmp_path / "bad.fits"
+    fits.PrimaryHDU(np.full((64, 64), 3.0)).writeto(bad)
+    rc = main(["coronagraph", "--modes", str(modes_dir), "--apodizer", str(bad),
+               "--out", str(tmp_path / "o")])
+    assert rc == 2
+    assert "outside [0, 1]" in capsys.readouterr().err
