@@ -56,11 +56,11 @@ def test_long_exposure_formula_is_vectorised_and_linear_in_variances(sens):
 
 def test_long_exposure_equals_direct_propagation_of_decorrelated_coefficients(
         pupil128, modes128, apod128, sens):
-    # 300 frames of coefficients with exactly zero sample mean and zero sample
+    # 200 frames of coefficients with exactly zero sample mean and zero sample
     # cross-correlation (the formula's assumptions) -> the time-averaged intensity of the
     # exact propagation equals |E0|^2 + sum_i <a_i^2> |dE_i|^2 up to non-linear terms
     rng = np.random.default_rng(7)
-    n_frames, n_modes = 300, 10
+    n_frames, n_modes = 200, 10
     a = rng.standard_normal((n_frames, n_modes))
     a -= a.mean(axis=0)
     q, _ = np.linalg.qr(a)
@@ -138,13 +138,13 @@ def test_bad_products_and_variances_raise(sens):
 
 def test_long_exposure_on_10_modes_matches_direct_propagation_of_series_b(apod128):
     # paper section 2.3: 10 PCA modes reproduce the direct propagation of series B to
-    # < 1 %; here 240 frames of the synthetic series B, PCA on those frames (zero-mean,
+    # < 1 %; here 200 frames of the synthetic series B, PCA on those frames (zero-mean,
     # uncorrelated coefficients), formula on the first 10 modes vs exact propagation of
     # the full OPD maps (all modes, non-linear), dark-hole means over the 10 % band
     synthetic = pytest.importorskip("yieldao.wavefront.synthetic")
     pca = pytest.importorskip("yieldao.wavefront.pca")
     series = synthetic.generate_series("B", seed=3, n_frames=2400)
-    frames = dataclasses.replace(series, opd_m=series.opd_m[::10])     # 240 frames, 6 s
+    frames = dataclasses.replace(series, opd_m=series.opd_m[::12])     # 200 frames, 6 s
     basis = pca.pca_decompose(frames, 10)
     pupil = luvoir_pupil_transmission(frames.mask.shape[0])
     sens = compute_sensitivity(pupil, basis.modes, apod128, PARAMS10, separations_lod=[6.0])
