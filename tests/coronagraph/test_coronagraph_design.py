@@ -56,6 +56,13 @@ def test_xy_symmetry_gives_the_same_optimum_as_x_symmetry(pupil32):
     assert dxy.transmission == pytest.approx(dx.transmission, rel=2e-3)
 
 
+def test_auto_symmetry_picks_xy_for_the_strut_free_pupil(pupil32):
+    assert lp_size(pupil32, PARAMS) == lp_size(pupil32, PARAMS, symmetry="xy")
+    lopsided = pupil32.copy()
+    lopsided[2, :] = 0.0                                  # breaks y symmetry only
+    assert lp_size(lopsided, PARAMS) == lp_size(lopsided, PARAMS, symmetry="x")
+
+
 def test_symmetry_not_in_the_pupil_is_refused(pupil32):
     bad = pupil32.copy()
     bad[5, 3] = 0.0

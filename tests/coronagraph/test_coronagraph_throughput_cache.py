@@ -91,3 +91,15 @@ def test_bad_apodizer_files_raise(tmp_path):
         load_apodizer(path, 16)
     with pytest.raises(InputError, match="does not exist"):
         load_apodizer(tmp_path / "none.fits", 16)
+
+
+def test_sensitivity_inputs_are_checked():
+    pupil = disk_pupil(32, 0.9)
+    with pytest.raises(InputError, match="modes"):
+        compute_sensitivity(pupil, np.zeros((2, 16, 16)), None, separations_lod=[5.0])
+    with pytest.raises(InputError, match="modes"):
+        compute_sensitivity(pupil, np.zeros((32, 32)), None, separations_lod=[5.0])
+    bad = orthonormal_modes(pupil, 2)
+    bad[0, 10, 10] = np.nan
+    with pytest.raises(InputError, match="non-finite"):
+        compute_sensitivity(pupil, bad, None, separations_lod=[5.0])

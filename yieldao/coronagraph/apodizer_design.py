@@ -103,6 +103,16 @@ def _variables(pupil: np.ndarray, symmetry: str, block: int = 1):
     return np.stack(orbit_i), np.stack(orbit_j)
 
 
+def _auto_symmetry(pupil: np.ndarray, symmetry: str) -> str:
+    """Resolve ``"auto"``: the largest symmetry group the pupil has ("xy", "x", "none")."""
+    if symmetry != "auto":
+        return symmetry
+    tol = 1e-9
+    sym_x = np.abs(pupil - pupil[:, ::-1]).max() <= tol
+    sym_y = np.abs(pupil - pupil[::-1, :]).max() <= tol
+    return "xy" if sym_x and sym_y else ("x" if sym_x else "none")
+
+
 def _check_symmetry(pupil: np.ndarray, symmetry: str):
     tol = 1e-9
     if symmetry in ("x", "xy") and np.abs(pupil - pupil[:, ::-1]).max() > tol:
@@ -140,15 +150,16 @@ def _check_block(pupil: np.ndarray, block: int) -> int:
 
 
 def lp_size(pupil: np.ndarray, params: CoronagraphParams = CoronagraphParams(),
-            symmetry: str = "x", image_sampling: float | None = None,
+            symmetry: str = "auto", image_sampling: float | None = None,
             block: int = 1) -> tuple[int, int]:
     """(n_variables, n_constraints) of the LP for a pupil, without building it.
 
     The constraint count assumes a complex field (4 rows per pixel and wavelength); with
     ``symmetry="xy"`` the field is real and half of them are dropped.
     """
-    check_choice("symmetry", symmetry, ("none", "x", "xy"))
+    check_choice("symmetry", symmetry, ("auto", "none", "x", "xy"))
     pupil = np.asarray(pupil, float)
+    symmetry = _auto_symmetry(pupil, symmetry)
     block = _check_block(pupil, block)
     model = _design_model(pupil, params, image_sampling)
     n_dh = int(_constraint_pixels(model, params, symmetry).sum())
@@ -160,7 +171,7 @@ def lp_size(pupil: np.ndarray, params: CoronagraphParams = CoronagraphParams(),
 def design_apodizer(pupil_transmission: np.ndarray,
                     params: CoronagraphParams = CoronagraphParams(), *,
                     contrast: float | None = None, image_sampling: float | None = None,
-                    symmetry: str = "x", block: int = 1, solver: str | None = None,
+                    symmetry: str = "auto", block: int = 1, solver: str | None = None,
                     chunk: int = 128, verbose: bool = False) -> ApodizerDesign:
     """Optimise a grey APLC apodizer for ``pupil_transmission`` by linear programming.
 
@@ -176,8 +187,9 @@ def design_apodizer(pupil_transmission: np.ndarray,
     image_sampling : float, optional
         Constraint-grid sampling [px per lambda0/D] (default
         ``params.design_image_sampling_px_per_lod``; 2 = Nyquist for the intensity).
-    symmetry : {"x", "xy", "none"}
-        Pupil symmetry exploited (see module docstring).
+    symmetry : {"auto", "x", "xy", "none"}
+        Pupil symmetry exploited (see module docstring); "auto" takes the largest the
+        pupil has (LUVOIR-A: "xy" without struts, "x" with them).
     block : int
         Apodizer cells of ``block x block`` pupil pixels: the LP has the size of an
         N/block design while the propagation (hence the constraints) is exact at the full
@@ -192,13 +204,14 @@ def design_apodizer(pupil_transmission: np.ndarray,
     ApodizerDesign
     """
     pupil = np.asarray(pupil_transmission, float)
-    check_choice("symmetry", symmetry, ("none", "x", "xy"))
+    check_choice("symmetry", symmetry, ("auto", "none", "x", "xy"))
     c = params.design_contrast if contrast is None else contrast
     check_in_range("contrast", c, 0.0, 1.0, low_inclusive=False)
     solver = params.design_solver if solver is None else solver
     check_choice("solver", solver, ("HIGHS", "CLARABEL"))
     t0 = time.perf_counter()
     model = _design_model(pupil, params, image_sampling)      # validates the pupil
+    symmetry = _auto_symmetry(pupil, symmetry)
     _check_symmetry(pupil, symmetry)
     block = _check_block(pupil, block)
     rows, cols = _variables(pupil, symmetry, block)

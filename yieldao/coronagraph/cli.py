@@ -27,7 +27,8 @@ def add_arguments(parser) -> None:
                              "default design")
     parser.add_argument("--design", action="store_true",
                         help="design the apodizer with the LP (coronagraph.design_* config "
-                             "keys) instead of reading one")
+                             "keys: band, contrast, block; ~1-2 min at 128 px with 2x2 "
+                             "cells) instead of reading one")
     src = parser.add_mutually_exclusive_group(required=True)
     src.add_argument("--modes", metavar="DIR",
                      help="directory holding modes.fits written by `yieldao modes`")
@@ -110,9 +111,15 @@ def run(args, config) -> int:
     n = trans.shape[0]
     meta = {"series": series}
     if args.design:
-        design = design_apodizer(trans, params, symmetry="x", block=params.design_block)
+        design = design_apodizer(trans, params, block=params.design_block)
         apod = design.apodizer
         write_apodizer(out / "apodizer.fits", apod)
+        record = {k: v for k, v in vars(design).items() if k != "apodizer"}
+        atomic_write_bytes(out / "apodizer_design.json",
+                           (json.dumps(record, indent=1) + "\n").encode())
+        print(f"LP design: {design.n_variables} variables x {design.n_constraints} "
+              f"constraints, solved in {design.solve_time_s:.1f} s ({design.status}), "
+              f"transmission {design.transmission:.3f}")
         meta.update(apodizer="LP design", design_transmission=design.transmission,
                     design_solve_time_s=design.solve_time_s)
     elif args.apodizer == "default":
