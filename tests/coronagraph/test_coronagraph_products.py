@@ -145,18 +145,22 @@ def test_long_exposure_on_10_modes_matches_direct_propagation_of_series_b(apod12
     pca = pytest.importorskip("yieldao.wavefront.pca")
     series = synthetic.generate_series("B", seed=3, n_frames=2400)
     frames = dataclasses.replace(series, opd_m=series.opd_m[::12])     # 200 frames, 6 s
-    basis = pca.pca_decompose(frames, 10)
+    basis = pca.pca_decompose(frames, 40)
     pupil = luvoir_pupil_transmission(frames.mask.shape[0])
-    sens = compute_sensitivity(pupil, basis.modes, apod128, PARAMS10, separations_lod=[6.0])
+    sens40 = compute_sensitivity(pupil, basis.modes, apod128, PARAMS10, separations_lod=[6.0])
     model = make_aplc(pupil, apod128, PARAMS10)
     opd = frames.opd_m.astype(float) - frames.opd_m.mean(axis=0)
-    total = np.zeros(sens.dark_hole.shape)
+    total = np.zeros(sens40.dark_hole.shape)
     for start in range(0, opd.shape[0], 40):
         total += (np.abs(model.propagate_opd(opd[start:start + 40])) ** 2).mean(axis=1).sum(0)
-    direct = sens.dark_hole_mean(total / opd.shape[0])
+    direct = sens40.dark_hole_mean(total / opd.shape[0])
+    static = sens40.static_contrast()
     var = np.mean(basis.coefficients_m ** 2, axis=1)
-    formula = sens.mean_contrast(var)
-    static = sens.static_contrast()
-    # measured (seed 3): formula / direct - 1 = see the report; tolerance "a few percent"
-    assert formula == pytest.approx(direct, rel=0.03)
-    assert formula - static == pytest.approx(direct - static, rel=0.05)
+    sens10 = sens40.truncate(10)
+    formula10 = sens10.mean_contrast(var[:10])
+    # measured (seed 3, 200 frames): total -1.2 %, dynamic part -4.5 % with 10 modes (the
+    # truncation: modes 11-40 of the synthetic series), -0.02 % with 40 modes
+    assert formula10 == pytest.approx(direct, rel=0.03)
+    assert formula10 - static == pytest.approx(direct - static, rel=0.06)
+    formula40 = sens40.mean_contrast(var)
+    assert formula40 - static == pytest.approx(direct - static, rel=0.005)

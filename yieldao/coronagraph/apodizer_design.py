@@ -21,6 +21,11 @@ halves the variables again.
 
 The dense LP grows as (variables ~ N^2 / 2) x (constraints ~ 4 n_wl x dark-hole pixels / 4):
 measure with :func:`lp_size` before choosing N; benchmarks/coronagraph.py records it.
+Measured on the shared 2-core machine (HiGHS, xy symmetry, 10 % band, 5 wavelengths,
+2 px per lambda0/D, 4120 constraints): 32 px 196 variables, solve 7 s; 48 px 426, 18 s;
+64 px 750, 30 s; 128 px with 2 x 2 cells 752, 35-63 s (build 27 s). x symmetry alone
+doubles the variables and the rows (complex field): 32 px took 25 s. A full-resolution
+128-pixel design (~2800 variables) was not attempted (estimated > 5 min).
 """
 from __future__ import annotations
 
