@@ -11,6 +11,7 @@ from yieldao.coronagraph.products import ContrastSensitivity, from_table1
 from yieldao.coronagraph.sensitivity import compute_sensitivity
 from yieldao.defaults import CoronagraphParams, table1_rows
 from yieldao.errors import InputError
+from yieldao.wavefront import generate_series, pca_decompose
 
 #: The default apodizer's design band (10 %, 5 wavelengths).
 PARAMS10 = dataclasses.replace(CoronagraphParams(), bandwidth_fraction=0.10)
@@ -141,11 +142,9 @@ def test_long_exposure_on_10_modes_matches_direct_propagation_of_series_b(apod12
     # < 1 %; here 200 frames of the synthetic series B, PCA on those frames (zero-mean,
     # uncorrelated coefficients), formula on the first 10 modes vs exact propagation of
     # the full OPD maps (all modes, non-linear), dark-hole means over the 10 % band
-    synthetic = pytest.importorskip("yieldao.wavefront.synthetic")
-    pca = pytest.importorskip("yieldao.wavefront.pca")
-    series = synthetic.generate_series("B", seed=3, n_frames=2400)
+    series = generate_series("B", seed=3, n_frames=2400)
     frames = dataclasses.replace(series, opd_m=series.opd_m[::12])     # 200 frames, 6 s
-    basis = pca.pca_decompose(frames, 40)
+    basis = pca_decompose(frames, 40)
     pupil = luvoir_pupil_transmission(frames.mask.shape[0])
     sens40 = compute_sensitivity(pupil, basis.modes, apod128, PARAMS10, separations_lod=[6.0])
     model = make_aplc(pupil, apod128, PARAMS10)

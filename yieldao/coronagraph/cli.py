@@ -65,12 +65,8 @@ def _read_modes_fits(path: Path):
 
 
 def _pupil(n_pixels: int):
-    try:
-        from ..wavefront.pupil import make_luvoir_a_pupil
-        return make_luvoir_a_pupil(n_pixels, with_struts=False)
-    except ImportError:
-        from .design_default import luvoir_pupil_transmission
-        return luvoir_pupil_transmission(n_pixels)
+    from ..wavefront.pupil import make_luvoir_a_pupil
+    return make_luvoir_a_pupil(n_pixels, with_struts=False)
 
 
 def _inputs(args):
@@ -83,12 +79,8 @@ def _inputs(args):
             raise InputError("modes.fits MASK differs from the LUVOIR-A pupil of the same "
                              "size; the coronagraph model needs the pupil the modes live on")
         return pupil, modes, coeffs, series
-    try:
-        from ..wavefront.pca import pca_decompose
-        from ..wavefront.synthetic import generate_series
-    except ImportError:
-        raise InputError("--series needs the wavefront stage (yieldao.wavefront.synthetic "
-                         "and .pca); use --modes DIR with a modes.fits instead") from None
+    from ..wavefront.pca import pca_decompose
+    from ..wavefront.synthetic import generate_series
     series = generate_series(args.series, seed=args.seed)
     basis = pca_decompose(series, args.n_modes)
     return _pupil(series.mask.shape[0]), basis.modes, basis.coefficients_m, args.series

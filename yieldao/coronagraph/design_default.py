@@ -26,15 +26,10 @@ from .throughput import core_throughput
 
 
 def luvoir_pupil_transmission(n_pixels: int = 128) -> np.ndarray:
-    """LUVOIR-A pupil without struts from the wavefront stage (hcipy as a fallback)."""
-    try:
-        from ..wavefront.pupil import make_luvoir_a_pupil
-        return make_luvoir_a_pupil(n_pixels, with_struts=False).transmission
-    except ImportError:
-        import hcipy
-        grid = hcipy.make_pupil_grid(n_pixels, 15.0)
-        ap = hcipy.make_luvoir_a_aperture(with_spiders=False)
-        return np.asarray(hcipy.evaluate_supersampled(ap, grid, 8).shaped, float)
+    """LUVOIR-A pupil without struts from the wavefront stage (identical to hcipy's
+    ``make_luvoir_a_aperture(with_spiders=False)`` supersampled 8x on the same grid)."""
+    from ..wavefront.pupil import make_luvoir_a_pupil
+    return make_luvoir_a_pupil(n_pixels, with_struts=False).transmission
 
 
 def measure(pupil: np.ndarray, apodizer: np.ndarray, params: CoronagraphParams,
