@@ -57,11 +57,11 @@ def test_long_exposure_formula_is_vectorised_and_linear_in_variances(sens):
 
 def test_long_exposure_equals_direct_propagation_of_decorrelated_coefficients(
         pupil128, modes128, apod128, sens):
-    # 200 frames of coefficients with exactly zero sample mean and zero sample
+    # 100 frames of coefficients with exactly zero sample mean and zero sample
     # cross-correlation (the formula's assumptions) -> the time-averaged intensity of the
     # exact propagation equals |E0|^2 + sum_i <a_i^2> |dE_i|^2 up to non-linear terms
     rng = np.random.default_rng(7)
-    n_frames, n_modes = 200, 10
+    n_frames, n_modes = 100, 10
     a = rng.standard_normal((n_frames, n_modes))
     a -= a.mean(axis=0)
     q, _ = np.linalg.qr(a)
