@@ -8,10 +8,17 @@ later stage can run on the embedded defaults:
   motions (piston, tip, tilt of the 120 segments). Each mode mixes a large-scale pattern
   -- the folding wings of the primary give "a strong vertical shape"; smooth bending and
   vertical stripes -- with random segment phasing errors ("mid-spatial frequencies induced
-  by segment phasing"). The share of segment-phasing content of mode i is
-  ``0.1 + 0.6 * dE2_i / max(dE2)`` from Table 1's contrast column, so that modes the paper
-  finds contrast-sensitive carry more mid-spatial content (B mode 2, |dE|^2 ~ 0, is a
-  smooth pattern). Modes are piston-free and orthonormal over the pupil (paper appendix,
+  by segment phasing"). The phasing part is a random segment-piston pattern band-limited
+  to 3.5-6 cycles per pupil -- the dark hole's spatial frequencies that a 12-segment-wide
+  lattice can carry -- plus smaller random segment tip/tilt. Large-scale patterns barely
+  reach the 3.5-12 lambda/D dark hole, phasing patterns do, so the share of phasing
+  content of mode i calibrates its contrast sensitivity to Table 1's third column:
+  ``m_i = clip(dE2_i / PHASING_DE2_10PM, 0.02, 1)``, where ``PHASING_DE2_10PM`` = 0.45e-10
+  is the dark-hole mean |dE|^2 of 10 pm RMS of pure phasing content measured through the
+  package's default APLC (550 nm). Modes the paper finds more sensitive than that (B modes
+  1 and 3, C mode 2) are pure phasing and stay below the paper's value (the compact model
+  cannot reach 1e-10 mean for 10 pm spread over the dark hole). B mode 2 (|dE|^2 ~ 0) is a
+  smooth pattern. Modes are piston-free and orthonormal over the pupil (paper appendix,
   eq. ``orthonormalbasis``: the mean over the pupil of Z_i Z_j is delta_ij).
 * **Temporal coefficients** have one-sided PSDs following power laws of exponent between
   -1.5 and -2 (section 2.2) plus damped-oscillator vibration lines: B has a 16.5 Hz line in
@@ -109,6 +116,11 @@ _LINES = {
           17: ((12.9, 0.4),), 18: ((8.9, 0.4),), 19: ((2.1, 0.4),), 20: ((14.6, 0.4),)},
 }
 _SPATIAL_SEEDS = {"A": 101, "B": 202, "C": 303, "random": 404}
+#: Dark-hole mean |dE|^2 (x 1e10) of 10 pm RMS of pure phasing content through the default
+#: APLC at 550 nm (measured with yieldao.coronagraph, 10 % band design); module docstring.
+PHASING_DE2_10PM = 0.45
+#: Spatial-frequency band [cycles per pupil diameter] of the phasing piston pattern.
+PHASING_BAND_CYCLES = (3.5, 6.0)
 _FAMILIES = ("wing_fold_sym", "smooth_bend", "wing_fold_anti", "stripes", "saddle",
              "stripes", "coma", "stripes")
 
@@ -159,7 +171,7 @@ def series_spec(case: str, n_modes: int = 60, highpass_hz: float | None = None) 
     for i, frac in enumerate(fractions, start=1):
         slope = -1.5 - 0.5 * ((i * golden) % 1.0)   # spread over [-2, -1.5] (section 2.2)
         lines = tuple(VibrationLine(f, s) for f, s in _LINES[case].get(i, ()))
-        mid = 0.1 + 0.6 * de2[i - 1] / de2.max() if i <= 10 else 0.5
+        mid = float(np.clip(de2[i - 1] / PHASING_DE2_10PM, 0.02, 1.0)) if i <= 10 else 0.5
         modes.append(ModeSpec(float(frac), slope, lines, float(mid),
                               _FAMILIES[(i - 1) % len(_FAMILIES)]))
     hp = SeriesParams().highpass_hz if highpass_hz is None else float(highpass_hz)
@@ -204,6 +216,26 @@ def _large_scale_coefficients(family: str, centers_m: np.ndarray, circumradius_m
     raise InputError(f"unknown large-scale family {family!r}")
 
 
+def _phasing_coefficients(centers_m: np.ndarray, rng: np.random.Generator,
+                          n_waves: int = 24, tiptilt: float = 0.3) -> np.ndarray:
+    """Segment (piston, tip, tilt) of a random phasing error in the dark-hole band.
+
+    Piston: a sum of ``n_waves`` plane waves with random directions, phases and spatial
+    frequencies uniform in :data:`PHASING_BAND_CYCLES` (cycles per pupil diameter),
+    sampled at the segment centres; tip/tilt: white, ``tiptilt`` times the piston RMS.
+    """
+    x, y = centers_m.T
+    diameter = 2 * np.hypot(x, y).max()
+    k = rng.uniform(*PHASING_BAND_CYCLES, n_waves) / diameter
+    theta = rng.uniform(0, 2 * np.pi, n_waves)
+    phase = rng.uniform(0, 2 * np.pi, n_waves)
+    piston = np.cos(2 * np.pi * k[None] * (np.outer(x, np.cos(theta))
+                                           + np.outer(y, np.sin(theta))) + phase).sum(axis=1)
+    piston /= piston.std()
+    tt = tiptilt * rng.standard_normal((centers_m.shape[0], 2))
+    return np.column_stack([piston, tt])
+
+
 def _pupil_rms(maps: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(maps ** 2, axis=-1))
 
@@ -211,9 +243,9 @@ def _pupil_rms(maps: np.ndarray) -> np.ndarray:
 def design_modes(spec: SeriesSpec, pupil: Pupil) -> np.ndarray:
     """Orthonormal spatial modes of a modal spec, as (n_modes, n_mask) values on ``pupil.mask``.
 
-    Each raw pattern is sqrt(1 - m) L + sqrt(m) M with L the large-scale pattern and M random
-    segment phasing (piston, tip, tilt ~ N(0, 1) per segment, amplitude growing towards the
-    wings), both piston-free and of unit RMS; the set is then orthonormalised in order
+    Each raw pattern is sqrt(1 - m) L + sqrt(m) M with L the large-scale pattern and M a
+    random segment phasing error (:func:`_phasing_coefficients`, amplitude growing towards
+    the wings), both piston-free and of unit RMS; the set is then orthonormalised in order
     (QR), so mode 1 keeps its character exactly and later modes nearly so.
     """
     if spec.psd_kind != "modal":
@@ -226,7 +258,7 @@ def design_modes(spec: SeriesSpec, pupil: Pupil) -> np.ndarray:
     for k, mode in enumerate(spec.modes):
         big = _large_scale_coefficients(mode.large_scale, centers,
                                         pupil.segment_circumradius_m, rng)
-        mid = rng.standard_normal((centers.shape[0], 3)) * envelope[:, None]
+        mid = _phasing_coefficients(centers, rng) * envelope[:, None]
         maps = []
         for c in (big, mid):
             m = c[index, 0] + c[index, 1] * dx + c[index, 2] * dy
