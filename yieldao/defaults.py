@@ -126,7 +126,12 @@ class CoronagraphParams:
     """LUVOIR-A narrow-field APLC ([P22] section 2.3, Table 2)."""
 
     band_center_m: float = 550e-9
-    bandwidth_fraction: float = 0.20
+    #: Band of the contrast computation. The paper uses 20 %; the shipped default apodizer
+    #: is a 10 % design (like the STScI small-mask design), whose static contrast over
+    #: 20 % is 3.9e-8 -- a floor that would hide every AO effect. The package default is
+    #: therefore 10 %; set 0.20 with an apodizer designed for it (``yieldao coronagraph
+    #: --design``, or a FITS file) to follow the paper exactly.
+    bandwidth_fraction: float = 0.10
     n_wavelengths: int = 5
     fpm_radius_mas: float = 26.5
     lyot_inner_fraction: float = 0.12
