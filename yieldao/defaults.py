@@ -119,6 +119,9 @@ class LoopParams:
     min_phase_margin_deg: float = 45.0
     #: Treatment of the input PSD above the data's Nyquist frequency: "zero" or "powerlaw".
     psd_extrapolation: str = "powerlaw"
+    #: Relative width of the logarithmic frequency bins used by the AO optimisers (our
+    #: choice, see yieldao.ao.optimize.evaluation_grid; 0 = full PSD grid).
+    frequency_resolution: float = 0.01
 
 
 @dataclass(frozen=True)

@@ -38,13 +38,14 @@ from ..errors import InputError, UnstableControllerError, check_finite, check_po
 from .transfer import open_loop
 
 __all__ = ["margins_from_response", "loop_margins", "closed_loop_poles", "is_stable",
-           "StabilityReport", "check_controller", "require_stable", "margin_grid"]
+           "StabilityReport", "check_controller", "require_stable", "margin_grid",
+           "acceptable"]
 
 #: Poles with modulus above this are counted as unstable (numerical tolerance).
 _POLE_TOLERANCE = 1.0 - 1e-9
 
 
-def margin_grid(period_s: float, n: int = 2048) -> np.ndarray:
+def margin_grid(period_s: float, n: int = 512) -> np.ndarray:
     """Log-spaced frequencies on ``[1e-4, 1] x 1/(2T)`` used for the margin search [Hz]."""
     check_positive("period_s", period_s)
     return np.geomspace(1e-4, 1.0, n) / (2.0 * period_s)
@@ -78,6 +79,8 @@ def margins_from_response(freq_hz, response):
     if L.shape[-1] != f.size:
         raise InputError(f"response has {L.shape[-1]} frequencies, freq_hz has {f.size}")
     logf = np.log(f)
+    zero = np.all(L == 0, axis=-1)            # controller that never acts (open loop)
+    L = np.where(zero[..., None], 1e-300, L)  # finite log, no crossing
     with np.errstate(divide="ignore"):
         logm = np.log(np.abs(L))
     ph = np.unwrap(np.angle(L), axis=-1)
@@ -108,10 +111,11 @@ def margins_from_response(freq_hz, response):
     u_pm = np.take_along_axis(u, i_pm[..., None], -1)[..., 0]
     f_gc = np.where(np.isfinite(pm), np.exp(logf[i_pm] + u_pm * (logf[i_pm + 1] - logf[i_pm])),
                     np.nan)
-    return gm, pm, f_pc, f_gc
+    return (np.where(zero, np.inf, gm), np.where(zero, np.inf, pm),
+            np.where(zero, np.nan, f_pc), np.where(zero, np.nan, f_gc))
 
 
-def loop_margins(period_s, a, b, delay_frames: float = 1.0, n_freq: int = 2048):
+def loop_margins(period_s, a, b, delay_frames: float = 1.0, n_freq: int = 512):
     """Margins of the paper's loop ``L = H_WFS H_con H_tau H_DAC`` (see module notes).
 
     Returns ``(gain_margin, phase_margin_deg, f_phase_crossing_hz, f_gain_crossover_hz)``,
@@ -165,8 +169,13 @@ def closed_loop_poles(a, b, delay_frames: float = 1.0) -> np.ndarray:
 
 
 def is_stable(a, b, delay_frames: float = 1.0) -> np.ndarray:
-    """True where all closed-loop poles of the sampled-data loop are inside the unit circle."""
-    return np.all(np.abs(closed_loop_poles(a, b, delay_frames)) < _POLE_TOLERANCE, axis=-1)
+    """True where all closed-loop poles of the sampled-data loop are inside the unit circle.
+
+    A controller with all ``a = 0`` never acts (open loop) and counts as stable, whatever
+    its own poles (e.g. an integrator of gain 0).
+    """
+    inside = np.all(np.abs(closed_loop_poles(a, b, delay_frames)) < _POLE_TOLERANCE, axis=-1)
+    return inside | np.all(np.asarray(a) == 0, axis=-1)
 
 
 @dataclass(frozen=True)
@@ -199,6 +208,20 @@ def check_controller(period_s, a, b, delay_frames: float = 1.0, min_gain_margin:
     return StabilityReport(np.asarray(stable), np.asarray(gm), np.asarray(pm),
                            np.asarray(fpc), np.asarray(fgc), float(min_gain_margin),
                            float(min_phase_margin_deg))
+
+
+def acceptable(period_s, a, b, delay_frames: float = 1.0, min_gain_margin: float = 2.5,
+               min_phase_margin_deg: float = 45.0) -> np.ndarray:
+    """Boolean mask of :attr:`StabilityReport.acceptable`, computing the margins only for the
+    controllers that pass the (cheap) sampled-data pole test. ``a``: (n, p+1), ``b``: (n, q)."""
+    a = np.atleast_2d(a)
+    b = np.atleast_2d(b)
+    ok = np.array(is_stable(a, b, delay_frames), dtype=bool, ndmin=1)
+    idx = np.flatnonzero(ok)
+    if idx.size:
+        gm, pm, _, _ = loop_margins(period_s, a[idx], b[idx], delay_frames)
+        ok[idx] = (gm >= min_gain_margin) & (pm >= min_phase_margin_deg)
+    return ok
 
 
 def require_stable(period_s, a, b, delay_frames: float = 1.0, min_gain_margin: float = 2.5,

@@ -121,8 +121,10 @@ def controller_polynomials(freq_hz, period_s, a, b) -> tuple[np.ndarray, np.ndar
     if b.ndim == 0:
         raise InputError(f"b must have a trailing axis of length q >= 0, got {b.shape}")
     zp = _zpowers(f, period_s, max(a.shape[-1], b.shape[-1] + 1))
-    num = a @ zp[: a.shape[-1]]
-    den = 1.0 - b @ zp[1: b.shape[-1] + 1] if b.shape[-1] else np.ones_like(num)
+    zr, zi = zp.real.copy(), zp.imag.copy()       # real matmuls (much faster than complex)
+    na, nb = a.shape[-1], b.shape[-1]
+    num = (a @ zr[:na]) + 1j * (a @ zi[:na])
+    den = (1.0 - (b @ zr[1:nb + 1]) - 1j * (b @ zi[1:nb + 1])) if nb else np.ones_like(num)
     return num, np.broadcast_to(den, np.broadcast_shapes(den.shape, num.shape))
 
 

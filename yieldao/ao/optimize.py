@@ -1,0 +1,457 @@
+"""Per-mode controller optimisation (paper section 3.3, eqs. ``optimize_SI``, ``optimize_PC``).
+
+The residual variance of mode ``i`` for controller parameters ``theta`` is (eq.
+``PSDcorrection`` integrated over frequency)::
+
+    sigma_i^2(theta) = int_0^fmax |H(f; theta)|^2 PSD_i(f) df
+                       + N_i int_0^{1/(2T)} |H_N(f; theta)|^2 df
+
+with one-sided PSDs, ``N_i`` the flat one-sided noise PSD of :func:`yieldao.ao.wfs.modal_noise_psd`
+and ``fmax = max(data Nyquist, loop Nyquist)``. Because ``N_i`` is a scalar per (magnitude,
+mode), each candidate controller needs only two integrals, ``E_psd`` (per mode) and
+``E_noise`` (mode-independent), from which the residual at every magnitude follows: this is
+what makes the optimisation vectorised over modes x magnitudes.
+
+Every returned controller passes :func:`yieldao.ao.stability.check_controller` with the
+configured minimum margins (defaults GM >= 2.5, PM >= 45 deg, ``LoopParams``).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..defaults import LoopParams
+from ..errors import InputError, check_choice, check_finite, check_positive
+from .stability import acceptable
+from .transfer import integrator_coefficients, loop_transfer_functions
+
+__all__ = ["EvaluationGrid", "evaluation_grid", "transfer_integrals", "max_integrator_gain",
+           "optimize_integrator", "optimize_predictive", "residual_variance"]
+
+#: Number of gains of the coarse integrator grid (plus gain 0).
+N_COARSE_GAINS = 96
+#: Iterations of the vectorised golden-section refinement of the integrator gain.
+N_GOLDEN = 40
+
+
+class EvaluationGrid:
+    """Frequencies, trapezoid weights and the (extrapolated) one-sided PSDs for one loop rate.
+
+    Attributes
+    ----------
+    freq_hz : (n_freq,)
+    weight_hz : (n_freq,)  trapezoid weights: ``int X df = X @ weight_hz``
+    noise_weight_hz : (n_freq,)  same, restricted to ``f <= rate / 2`` (noise band)
+    psd_m2_per_hz : (n_modes, n_freq)  one-sided PSD on ``freq_hz``
+    period_s : float
+    data_nyquist_hz : float
+    extrapolated_variance_m2 : (n_modes,)  variance added above the data Nyquist
+    """
+
+    def __init__(self, freq_hz, weight_hz, noise_weight_hz, psd_m2_per_hz, period_s,
+                 data_nyquist_hz, extrapolated_variance_m2):
+        self.freq_hz = freq_hz
+        self.weight_hz = weight_hz
+        self.noise_weight_hz = noise_weight_hz
+        self.psd_m2_per_hz = psd_m2_per_hz
+        self.period_s = period_s
+        self.data_nyquist_hz = data_nyquist_hz
+        self.extrapolated_variance_m2 = extrapolated_variance_m2
+
+    @property
+    def open_loop_variance_m2(self) -> np.ndarray:
+        """Variance of the PSD over the whole evaluation band (data + extrapolation)."""
+        return self.psd_m2_per_hz @ self.weight_hz
+
+
+def _trapezoid_weights(f):
+    w = np.zeros_like(f)
+    d = np.diff(f)
+    w[:-1] += d / 2
+    w[1:] += d / 2
+    return w
+
+
+def _powerlaw_tail(f_data, psd, f_new):
+    """Power law fitted (least squares in log-log) to the top octave of the data band.
+
+    The slope is clipped to [-10, 0] (a PSD that rises towards Nyquist -- a line or
+    aliasing -- is continued flat, not growing); rows with fewer than 3 positive samples in
+    the octave are continued with zeros.
+    """
+    fn = f_data[-1]
+    sel = (f_data >= fn / 2) & (f_data > 0)
+    out = np.zeros((psd.shape[0], f_new.size))
+    x = np.log(f_data[sel] / fn)
+    for i, row in enumerate(psd[:, sel]):
+        ok = row > 0
+        if ok.sum() < 3:
+            continue
+        slope, icpt = np.polyfit(x[ok], np.log(row[ok]), 1)
+        slope = float(np.clip(slope, -10.0, 0.0))
+        if slope == 0.0 or slope == -10.0:
+            icpt = float(np.mean(np.log(row[ok]) - slope * x[ok]))
+        out[i] = np.exp(icpt) * (f_new / fn) ** slope
+    return out
+
+
+def _compress(f, w, wn, p, rel):
+    """Merge grid points into bins of relative width ``rel`` (points closer than the data
+    spacing are kept): PSD-weighted variance per bin is exact, |H|^2 is sampled at the bin's
+    weight centroid (midpoint rule)."""
+    df = np.min(np.diff(f))
+    f0 = df / rel
+    idx = np.where(f < f0, np.arange(f.size),
+                   np.searchsorted(f, f0) + np.floor(np.log(np.maximum(f, f0) / f0)
+                                                     / np.log1p(rel)).astype(int))
+    _, inv = np.unique(idx, return_inverse=True)
+    nb = inv.max() + 1
+    wb = np.bincount(inv, weights=w, minlength=nb)
+    wnb = np.bincount(inv, weights=wn, minlength=nb)
+    fb = np.bincount(inv, weights=w * f, minlength=nb)
+    safe = wb > 0
+    fb = np.where(safe, fb / np.where(safe, wb, 1), np.bincount(inv, weights=f, minlength=nb)
+                  / np.bincount(inv, minlength=nb))
+    pwb = np.stack([np.bincount(inv, weights=r * w, minlength=nb) for r in p])
+    pb = np.where(safe, pwb / np.where(safe, wb, 1), 0.0)
+    return fb, wb, wnb, pb
+
+
+def evaluation_grid(freq_hz, psd_m2_per_hz, rate_hz: float, extrapolation: str = "powerlaw",
+                    n_extension: int = 600, relative_resolution: float = 0.01) -> EvaluationGrid:
+    """Frequency grid and PSDs on which a loop running at ``rate_hz`` is evaluated.
+
+    Parameters
+    ----------
+    freq_hz : (n_freq,)  0 ... data Nyquist (``ModalPSD.freq_hz``)
+    psd_m2_per_hz : (n_modes, n_freq)  one-sided PSDs (``ModalPSD.psd_m2_per_hz``)
+    rate_hz : float  loop (WFS frame) rate 1/T
+    extrapolation : {"powerlaw", "zero"}
+        Treatment of the PSD between the data Nyquist and the loop Nyquist when the loop is
+        faster than twice the data Nyquist (the paper is silent). ``"zero"`` assumes no
+        disturbance there; ``"powerlaw"`` (default, ``LoopParams.psd_extrapolation``)
+        continues the top octave of the data with its fitted power law. The default is
+        the conservative one: above its bandwidth a fast loop amplifies disturbances
+        (|H| > 1, Bode's waterbed), and assuming a quiet spectrum there would bias the
+        comparison in favour of high rates and high gains.
+    n_extension : int  samples of the (uniform) extension grid
+    relative_resolution : float
+        Above ``df / relative_resolution`` the grid is merged into logarithmic bins of this
+        relative width (variance per bin exact, transfer functions sampled at the bin
+        centroid; default ``LoopParams.frequency_resolution`` = 1 %): ~4x fewer points for
+        the optimisers. 0 keeps the full grid (for plotting residual PSDs).
+
+    Notes
+    -----
+    The disturbance term is integrated over the data band even when the loop is slower
+    (e.g. 100 Hz loop, 200 Hz data Nyquist): like the paper's model, the rejection is the
+    continuous-frequency ``H(f)`` (-> 1 far above the loop bandwidth) and aliasing by the
+    WFS sampling is neglected. The noise term is integrated over ``0 ... rate/2``.
+    """
+    check_positive("rate_hz", rate_hz)
+    check_choice("extrapolation", extrapolation, ("powerlaw", "zero"))
+    f = check_finite("freq_hz", np.asarray(freq_hz, dtype=float))
+    p = check_finite("psd_m2_per_hz", np.atleast_2d(np.asarray(psd_m2_per_hz, dtype=float)))
+    if f.ndim != 1 or p.shape[-1] != f.size or f.size < 4:
+        raise InputError(f"freq_hz {f.shape} and psd_m2_per_hz {p.shape} must be (n_freq,) "
+                         "and (n_modes, n_freq) with n_freq >= 4")
+    if np.any(p < 0) or np.any(np.diff(f) <= 0) or f[0] < 0:
+        raise InputError("PSDs must be >= 0 on strictly increasing frequencies >= 0")
+    fn_data, fn_loop = f[-1], rate_hz / 2.0
+    if fn_loop < fn_data and not np.any(np.isclose(f, fn_loop, rtol=0, atol=1e-9 * fn_data)):
+        # put the loop Nyquist on the grid (noise band edge); PSD interpolated linearly
+        k = np.searchsorted(f, fn_loop)
+        p = np.concatenate([p[:, :k], np.array([np.interp(fn_loop, f, r) for r in p])[:, None],
+                            p[:, k:]], axis=1)
+        f = np.insert(f, k, fn_loop)
+    data_var = np.trapezoid(p, f, axis=-1)
+    if fn_loop > fn_data * (1 + 1e-9):
+        f_ext = np.linspace(fn_data, fn_loop, n_extension + 1)[1:]
+        p_ext = (_powerlaw_tail(f, p, f_ext) if extrapolation == "powerlaw"
+                 else np.zeros((p.shape[0], f_ext.size)))
+        f = np.concatenate([f, f_ext])
+        p = np.concatenate([p, p_ext], axis=1)
+    w = _trapezoid_weights(f)
+    inside = f <= fn_loop * (1 + 1e-12)
+    wn = np.zeros_like(f)
+    wn[inside] = _trapezoid_weights(f[inside])
+    extra = np.maximum(p @ w - data_var, 0.0)
+    if relative_resolution > 0:
+        f, w, wn, p = _compress(f, w, wn, p, float(relative_resolution))
+    return EvaluationGrid(f, w, wn, p, 1.0 / rate_hz, fn_data, extra)
+
+
+def _trig(grid: EvaluationGrid, n: int, delay_frames: float):
+    """cos/sin of k 2 pi f T (k < n) and the plant P = H_WFS H_tau H_DAC, Q = H_tau H_DAC."""
+    key = (n, float(delay_frames))
+    cache = grid.__dict__.setdefault("_trig_cache", {})
+    if key not in cache:
+        ph = np.outer(np.arange(n), 2 * np.pi * grid.freq_hz * grid.period_s)
+        x = np.pi * grid.freq_hz * grid.period_s
+        hw = np.sinc(x / np.pi) * np.exp(-1j * x)
+        q = hw * np.exp(-2j * np.pi * grid.freq_hz * grid.period_s * delay_frames)
+        pl = hw * q
+        cache[key] = (np.cos(ph), np.sin(ph), pl.real.copy(), pl.imag.copy(),
+                      np.abs(q) ** 2)
+    return cache[key]
+
+
+def transfer_integrals(grid: EvaluationGrid, a, b, delay_frames: float = 1.0,
+                       psd_rows=None, chunk: int = 128):
+    """``E_psd = int |H|^2 PSD df`` and ``E_noise = int |H_N|^2 df`` for controllers (a, b).
+
+    Same loop model as :func:`yieldao.ao.transfer.loop_transfer_functions`, written in
+    real arithmetic (``|H|^2 = |B|^2 / |B + P A|^2``, ``|H_N|^2 = |A|^2 |Q|^2 / |B + P A|^2``)
+    for speed. Controllers with all ``a = 0`` are the open loop (``|H| = 1``, ``H_N = 0``).
+
+    Parameters
+    ----------
+    a : (n_ctrl, p + 1), b : (n_ctrl, q)
+    psd_rows : (n_ctrl,) int or None
+        Mode whose PSD each controller is evaluated on (None: every mode for every
+        controller).
+
+    Returns
+    -------
+    e_psd : (n_modes, n_ctrl), or (n_ctrl,) when ``psd_rows`` is given  [m^2]
+    e_noise : (n_ctrl,)  [Hz] (multiply by the flat one-sided noise PSD level)
+    """
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b = np.atleast_2d(np.asarray(b, dtype=float))
+    n, na, nb = a.shape[0], a.shape[1], b.shape[1]
+    cos, sin, pr, pi_, q2 = _trig(grid, max(na, nb + 1), delay_frames)
+    pw = grid.psd_m2_per_hz * grid.weight_hz
+    wn = grid.noise_weight_hz
+    e_psd = np.empty((n,) if psd_rows is not None else (pw.shape[0], n))
+    e_noise = np.empty(n)
+    open_ = np.all(a == 0, axis=1)
+    for s in range(0, n, chunk):
+        sl = slice(s, s + chunk)
+        ar = a[sl] @ cos[:na]
+        ai = -(a[sl] @ sin[:na])
+        br = 1.0 - b[sl] @ cos[1:nb + 1]
+        bi = b[sl] @ sin[1:nb + 1]
+        cr = br + pr * ar - pi_ * ai
+        ci = bi + pr * ai + pi_ * ar
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / (cr * cr + ci * ci)
+            h2 = (br * br + bi * bi) * inv
+            hn2 = (ar * ar + ai * ai) * q2 * inv
+        op = open_[sl]
+        if op.any():
+            h2[op] = 1.0
+            hn2[op] = 0.0
+        if psd_rows is not None:
+            e_psd[sl] = np.einsum("cf,cf->c", h2, pw[np.asarray(psd_rows)[sl]])
+        else:
+            e_psd[:, sl] = pw @ h2.T
+        e_noise[sl] = hn2 @ wn
+    bad = ~np.isfinite(e_noise)
+    e_noise[bad] = np.inf
+    e_psd[..., bad] = np.inf
+    e_psd[~np.isfinite(e_psd)] = np.inf
+    return e_psd, e_noise
+
+
+def max_integrator_gain(period_s, loop: LoopParams = LoopParams(), g_limit: float = 2.0,
+                        n: int = 101, n_refine: int = 3) -> float:
+    """Largest integrator gain that is stable with the minimum margins.
+
+    Acceptability is monotone in g (GM and PM decrease as g grows), so the boundary is
+    bracketed on a grid of ``n`` gains over ``[0, g_limit]`` and the bracket is refined
+    ``n_refine`` times; the returned gain is on the acceptable side (relative accuracy
+    ~ ``(n - 1)^-(n_refine + 1)``).
+    """
+    lo, hi = 0.0, g_limit
+    for _ in range(n_refine + 1):
+        g = np.linspace(lo, hi, n)
+        ok = _acceptable(period_s, *integrator_coefficients(g), loop)
+        bad = np.flatnonzero(~ok)
+        if bad.size == 0:
+            return float(hi)
+        if bad[0] == 0:
+            return float(lo)
+        lo, hi = g[bad[0] - 1], g[bad[0]]
+    return float(lo)
+
+
+def _check_noise(noise_psd, n_modes):
+    noise = check_finite("noise_psd_m2_per_hz", np.atleast_2d(np.asarray(noise_psd, float)))
+    if noise.shape[-1] != n_modes or np.any(noise < 0):
+        raise InputError(f"noise_psd_m2_per_hz must be (n_mag, {n_modes}) and >= 0, got "
+                         f"shape {noise.shape}")
+    return noise
+
+
+def optimize_integrator(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopParams = LoopParams()):
+    """Optimal integrator gain per (magnitude, mode) (eq. ``optimize_SI``).
+
+    A coarse grid of gains over the margin-constrained stable range ``[0, g_max]``
+    (:func:`max_integrator_gain`; gain 0 = open loop included) finds the global basin, then
+    a vectorised golden-section search refines the gain between the neighbours of the best
+    grid point. Gain 0 is returned whenever nothing beats the open loop.
+
+    Returns
+    -------
+    gain : (n_mag, n_modes)
+    residual_variance_m2 : (n_mag, n_modes)
+    """
+    n_modes = grid.psd_m2_per_hz.shape[0]
+    noise = _check_noise(noise_psd_m2_per_hz, n_modes)
+    gmax = max_integrator_gain(grid.period_s, loop)
+    gains = np.concatenate([[0.0], np.geomspace(1e-4, 1.0, N_COARSE_GAINS) * gmax])
+    e_psd, e_noise = transfer_integrals(grid, *integrator_coefficients(gains),
+                                        loop.pure_delay_frames)
+    j = e_psd[None, :, :] + noise[:, :, None] * e_noise[None, None, :]   # (mag, mode, g)
+    k = np.argmin(j, axis=-1)
+    lo = gains[np.maximum(k - 1, 0)]
+    hi = gains[np.minimum(k + 1, gains.size - 1)]
+    modes = np.broadcast_to(np.arange(n_modes), k.shape)
+
+    def cost(g):
+        ep, en = transfer_integrals(grid, *integrator_coefficients(g.ravel()),
+                                    loop.pure_delay_frames, psd_rows=modes.ravel())
+        return (ep + noise.ravel() * en).reshape(g.shape)
+
+    r = (np.sqrt(5) - 1) / 2
+    x1, x2 = hi - r * (hi - lo), lo + r * (hi - lo)
+    f1, f2 = cost(x1), cost(x2)
+    for _ in range(N_GOLDEN):
+        left = f1 < f2                      # minimum in [lo, x2]
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        nx1 = np.where(left, hi - r * (hi - lo), x2)
+        nx2 = np.where(left, x1, lo + r * (hi - lo))
+        fe = cost(np.where(left, nx1, nx2))
+        f1, f2 = np.where(left, fe, f2), np.where(left, f1, fe)
+        x1, x2 = nx1, nx2
+    g_best = np.where(f1 < f2, x1, x2)
+    j_best = np.minimum(f1, f2)
+    j_grid = np.take_along_axis(j, k[..., None], -1)[..., 0]
+    use_grid = j_grid <= j_best
+    g_best = np.where(use_grid, gains[k], g_best)
+    j_best = np.where(use_grid, j_grid, j_best)
+    open_ = j[..., 0]
+    zero = open_ <= j_best
+    return np.where(zero, 0.0, g_best), np.where(zero, open_, j_best)
+
+
+def _acceptable(period_s, a, b, loop):
+    return acceptable(period_s, a, b, loop.pure_delay_frames, loop.min_gain_margin,
+                      loop.min_phase_margin_deg)
+
+
+def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopParams = LoopParams(),
+                        integrator_gain=None, n_random: int = 1024, n_iter: int = 60,
+                        seed: int = 0):
+    """Optimal predictive controller per (magnitude, mode) (eq. ``optimize_PC``).
+
+    Parameters ``theta = (a_0..a_p, b_1..b_q)`` with ``p, q = loop.predictive_p,
+    loop.predictive_q``, bounded ``a_0 in [0, 1]``, the others in ``[-1, 1]`` (paper section
+    4.1.2). Two starts per (magnitude, mode): the optimised integrator (``a_0 = g, b_1 = 1``)
+    and the best acceptable controller of a seeded global sample (``n_random`` controllers,
+    half uniform in the box, half perturbed integrators). Each start is refined by a
+    vectorised compass (pattern) search that only accepts moves to controllers that pass
+    the stability test and the minimum margins, so the result is never worse than the
+    integrator start.
+
+    Returns
+    -------
+    a : (n_mag, n_modes, p + 1), b : (n_mag, n_modes, q), residual_variance_m2 : (n_mag, n_modes)
+    """
+    p, q = loop.predictive_p, loop.predictive_q
+    if p < 0 or q < 1:
+        raise InputError(f"predictive orders p = {p} (>= 0) and q = {q} (>= 1) required")
+    n_modes = grid.psd_m2_per_hz.shape[0]
+    noise = _check_noise(noise_psd_m2_per_hz, n_modes)
+    n_mag = noise.shape[0]
+    k = p + 1 + q
+    lower = np.r_[0.0, -np.ones(k - 1)]
+    upper = np.ones(k)
+    if integrator_gain is None:
+        integrator_gain, _ = optimize_integrator(grid, noise, loop)
+    g = np.asarray(integrator_gain, dtype=float)
+    theta_int = np.zeros((n_mag, n_modes, k))
+    theta_int[..., 0] = g
+    theta_int[..., p + 1] = 1.0
+    split = lambda th: (th[..., :p + 1], th[..., p + 1:])  # noqa: E731
+
+    # global sample, shared by all (mag, mode)
+    rng = np.random.default_rng(seed)
+    half = n_random // 2
+    box = rng.uniform(lower, upper, (half, k))
+    pert = np.zeros((n_random - half, k))
+    pert[:, 0] = rng.uniform(0, max_integrator_gain(grid.period_s, loop), n_random - half)
+    pert[:, p + 1] = 1.0
+    pert += rng.normal(0, 0.1, pert.shape) * rng.uniform(0, 1, (pert.shape[0], 1))
+    cand = np.clip(np.concatenate([box, pert]), lower, upper)
+    ok = _acceptable(grid.period_s, *split(cand), loop)
+    cand = cand[ok]
+    if cand.shape[0]:
+        ep, en = transfer_integrals(grid, *split(cand), loop.pure_delay_frames)
+        jc = ep[None] + noise[:, :, None] * en[None, None]
+        theta_glob = cand[np.argmin(jc, axis=-1)]
+    else:
+        theta_glob = theta_int.copy()
+
+    theta = np.concatenate([theta_int.reshape(-1, k), theta_glob.reshape(-1, k)])
+    rows = np.tile(np.broadcast_to(np.arange(n_modes), (n_mag, n_modes)).ravel(), 2)
+    nlev = np.tile(noise.ravel(), 2)
+
+    def cost(th, r, nl):
+        ep, en = transfer_integrals(grid, *split(th), loop.pure_delay_frames, psd_rows=r)
+        return ep + nl * en
+
+    j = cost(theta, rows, nlev)
+    step = np.full(theta.shape[0], 0.1)
+    dirs = np.concatenate([np.eye(k), -np.eye(k)])
+    for _ in range(n_iter):
+        active = step > 1e-4
+        if not active.any():
+            break
+        ia = np.flatnonzero(active)
+        trial = np.clip(theta[ia, None, :] + step[ia, None, None] * dirs[None], lower, upper)
+        flat = trial.reshape(-1, k)
+        jt = cost(flat, np.repeat(rows[ia], 2 * k), np.repeat(nlev[ia], 2 * k))
+        jt = jt.reshape(ia.size, 2 * k)
+        better = jt < j[ia, None] * (1 - 1e-9)
+        # check stability/margins only for the improving trials, best first
+        jt_masked = np.where(better, jt, np.inf)
+        moved = np.zeros(ia.size, bool)
+        for _attempt in range(3):
+            cand_i = np.argmin(jt_masked, axis=1)
+            has = np.isfinite(jt_masked[np.arange(ia.size), cand_i]) & ~moved
+            if not has.any():
+                break
+            sel = np.flatnonzero(has)
+            th_new = trial[sel, cand_i[sel]]
+            acc = _acceptable(grid.period_s, *split(th_new), loop)
+            good = sel[acc]
+            theta[ia[good]] = th_new[acc]
+            j[ia[good]] = jt[good, cand_i[good]]
+            moved[good] = True
+            jt_masked[sel[~acc], cand_i[sel[~acc]]] = np.inf
+        step[ia] = np.where(moved, step[ia] * 1.5, step[ia] * 0.5)
+        step = np.minimum(step, 0.5)
+
+    n = n_mag * n_modes
+    j2 = j.reshape(2, n)
+    th2 = theta.reshape(2, n, k)
+    best = np.argmin(j2, axis=0)
+    th_best = th2[best, np.arange(n)].reshape(n_mag, n_modes, k)
+    j_best = j2[best, np.arange(n)].reshape(n_mag, n_modes)
+    a, b = split(th_best)
+    return a, b, j_best
+
+
+def residual_variance(grid: EvaluationGrid, noise_psd_m2_per_hz, a, b,
+                      delay_frames: float = 1.0) -> np.ndarray:
+    """Residual variance ``int |H|^2 PSD + |H_N|^2 N df`` [m^2] for controllers (n_mag, n_modes, .)."""
+    n_modes = grid.psd_m2_per_hz.shape[0]
+    noise = _check_noise(noise_psd_m2_per_hz, n_modes)
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    shape = noise.shape
+    rows = np.broadcast_to(np.arange(n_modes), shape).ravel()
+    ep, en = transfer_integrals(grid, a.reshape(-1, a.shape[-1]), b.reshape(-1, b.shape[-1]),
+                                delay_frames, psd_rows=rows)
+    return (ep + noise.ravel() * en).reshape(shape)
