@@ -29,6 +29,8 @@ __all__ = ["EvaluationGrid", "evaluation_grid", "transfer_integrals", "max_integ
 
 #: Number of gains of the coarse integrator grid (plus gain 0).
 N_COARSE_GAINS = 96
+#: Smallest non-zero integrator gain (see optimize_integrator).
+MIN_GAIN = 1e-6
 #: Iterations of the vectorised golden-section refinement of the integrator gain.
 N_GOLDEN = 40
 
@@ -163,18 +165,25 @@ def evaluation_grid(freq_hz, psd_m2_per_hz, rate_hz: float, extrapolation: str =
         p = np.concatenate([p[:, :k], np.array([np.interp(fn_loop, f, r) for r in p])[:, None],
                             p[:, k:]], axis=1)
         f = np.insert(f, k, fn_loop)
-    data_var = np.trapezoid(p, f, axis=-1)
+    w = _trapezoid_weights(f)
+    data_var = p @ w
+    extra = np.zeros(p.shape[0])
     if fn_loop > fn_data * (1 + 1e-9):
         f_ext = np.linspace(fn_data, fn_loop, n_extension + 1)[1:]
         p_ext = (_powerlaw_tail(f, p, f_ext) if extrapolation == "powerlaw"
                  else np.zeros((p.shape[0], f_ext.size)))
+        # extension weights: trapezoid on [fn_data, f_ext], the node at fn_data being
+        # represented by the extension's first point (so "zero" adds exactly nothing)
+        w_ext = _trapezoid_weights(np.concatenate([[fn_data], f_ext]))
+        w_ext[1] += w_ext[0]
+        w_ext = w_ext[1:]
+        extra = p_ext @ w_ext
         f = np.concatenate([f, f_ext])
         p = np.concatenate([p, p_ext], axis=1)
-    w = _trapezoid_weights(f)
+        w = np.concatenate([w, w_ext])
     inside = f <= fn_loop * (1 + 1e-12)
     wn = np.zeros_like(f)
     wn[inside] = _trapezoid_weights(f[inside])
-    extra = np.maximum(p @ w - data_var, 0.0)
     if relative_resolution > 0:
         f, w, wn, p = _compress(f, w, wn, p, float(relative_resolution))
     return EvaluationGrid(f, w, wn, p, 1.0 / rate_hz, fn_data, extra)
@@ -288,7 +297,8 @@ def optimize_integrator(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     A coarse grid of gains over the margin-constrained stable range ``[0, g_max]``
     (:func:`max_integrator_gain`; gain 0 = open loop included) finds the global basin, then
     a vectorised golden-section search refines the gain between the neighbours of the best
-    grid point. Gain 0 is returned whenever nothing beats the open loop.
+    grid point. Gain 0 is returned whenever nothing beats the open loop (or the optimum is
+    below ``MIN_GAIN`` = 1e-6).
 
     Returns
     -------
@@ -331,7 +341,9 @@ def optimize_integrator(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     g_best = np.where(use_grid, gains[k], g_best)
     j_best = np.where(use_grid, j_grid, j_best)
     open_ = j[..., 0]
-    zero = open_ <= j_best
+    # gains below MIN_GAIN (time constant > 1e6 frames, DC pole within 1e-6 of z = 1) are
+    # indistinguishable from the open loop and numerically marginal: use the open loop
+    zero = (open_ <= j_best) | (g_best < MIN_GAIN)
     return np.where(zero, 0.0, g_best), np.where(zero, open_, j_best)
 
 

@@ -1,0 +1,189 @@
+"""Controller optimisation and residuals on analytic PSDs (paper section 3.3, 4.1)."""
+import numpy as np
+import pytest
+
+from yieldao.ao.model import best_rate_residuals, ideal_wfs, modal_residuals, parse_magnitudes, residual_psd
+from yieldao.ao.optimize import (evaluation_grid, max_integrator_gain, optimize_integrator,
+                                 optimize_predictive, residual_variance, transfer_integrals)
+from yieldao.ao.products import best_per_magnitude, read_residuals_csv, write_residuals_csv
+from yieldao.ao.stability import check_controller
+from yieldao.ao.transfer import integrator_coefficients
+from yieldao.ao.wfs import modal_noise_psd
+from yieldao.defaults import LoopParams
+from yieldao.errors import InputError
+from yieldao.wavefront.products import ModalPSD
+
+PM = 1e-12
+F = np.linspace(0, 200, 1001)     # 400 Hz data, 0.2 Hz resolution
+
+
+def lorentzian(f, f0, width, var):
+    x = width / np.pi / ((f - f0) ** 2 + width ** 2)
+    return var * x / np.trapezoid(x, f)
+
+
+def powerlaw(f, var, slope=-2.0, knee=1.0):
+    x = 1.0 / (1.0 + (f / knee) ** (-slope))
+    return var * x / np.trapezoid(x, f)
+
+
+def analytic_psd():
+    """Four modes: slow drift + 0.9 Hz line; steep drift + 16.5 Hz line; 16.5 Hz line alone;
+    zero signal."""
+    rows = [powerlaw(F, (4 * PM) ** 2) + lorentzian(F, 0.9, 0.05, (4 * PM) ** 2),
+            powerlaw(F, (3 * PM) ** 2, -3) + lorentzian(F, 16.5, 0.2, (1 * PM) ** 2),
+            lorentzian(F, 16.5, 0.3, (3 * PM) ** 2) + powerlaw(F, (0.3 * PM) ** 2),
+            np.zeros_like(F)]
+    return ModalPSD(F, np.array(rows), 400.0, name="analytic")
+
+
+MAGS = np.array([-4.0, 0.0, 4.0, 8.0, 25.0])
+
+
+def noise_for(rate, n_modes=4, mags=MAGS):
+    nm = ideal_wfs(n_modes, 64)
+    return modal_noise_psd(mags, 1 / rate, nm.propagation_rad2, nm.n_pupil_pixels)
+
+
+def test_zero_signal_mode_gets_gain_zero_and_gain_zero_gives_open_loop():
+    psd = analytic_psd()
+    res = modal_residuals(psd, MAGS, 100.0, loop=LoopParams(psd_extrapolation="zero"))
+    np.testing.assert_array_equal(res.gain[:, 3], 0.0)
+    np.testing.assert_array_equal(res.residual_variance_m2[:, 3], 0.0)
+    # V = 25: photon starved, every mode open loop, residual = open-loop variance
+    np.testing.assert_array_equal(res.gain[-1], 0.0)
+    np.testing.assert_allclose(res.residual_variance_m2[-1], psd.variance_m2(), rtol=1e-12)
+    assert np.all(res.gain[0, :2] > 0)
+    # a 16.5 Hz line alone is beyond a 100 Hz integrator: amplified, so left open
+    assert res.gain[0, 2] == 0
+
+
+def test_integrator_gain_is_global_minimum_over_stable_range():
+    psd = analytic_psd()
+    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 1000.0)
+    noise = noise_for(1000.0)
+    gain, var = optimize_integrator(grid, noise)
+    gmax = max_integrator_gain(1e-3)
+    assert gmax == pytest.approx(np.pi ** 2 / 9 / 2.5, rel=1e-3)   # GM >= 2.5 binds
+    dense = np.linspace(0, gmax, 3001)
+    ep, en = transfer_integrals(grid, *integrator_coefficients(dense))
+    brute = (ep[None] + noise[:, :, None] * en[None, None]).min(-1)
+    assert np.all(var <= brute * (1 + 1e-6) + 1e-40)
+    assert np.all((gain >= 0) & (gain <= gmax))
+    # the reported variance is the variance of the reported gain
+    np.testing.assert_allclose(residual_variance(grid, noise, gain[..., None],
+                                                 np.ones(gain.shape + (1,))), var, rtol=1e-9)
+
+
+def test_residual_grows_with_magnitude():
+    res = modal_residuals(analytic_psd(), np.arange(-4, 12, 1.0), 1000.0)
+    tot = res.total_residual_variance_m2()
+    assert np.all(np.diff(tot) >= -1e-12 * tot[:-1])
+
+
+def test_predictive_never_worse_than_integrator_and_catches_vibration():
+    psd = analytic_psd()
+    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 100.0)
+    noise = noise_for(100.0)
+    gain, var_int = optimize_integrator(grid, noise)
+    a, b, var_pred = optimize_predictive(grid, noise, integrator_gain=gain, n_random=256,
+                                         n_iter=40, seed=3)
+    assert np.all(var_pred <= var_int * (1 + 1e-12))
+    # the 16.5 Hz line (mode 3) is beyond a 100 Hz integrator's bandwidth: bright star,
+    # predictive removes at least half of the integrator's residual variance
+    assert var_pred[0, 2] < 0.5 * var_int[0, 2]
+    rep = check_controller(1e-2, a, b)
+    assert np.all(rep.acceptable)
+    assert np.all(a[..., 0] >= 0) and np.all(np.abs(a) <= 1) and np.all(np.abs(b) <= 1)
+
+
+def test_predictive_is_seeded_and_deterministic():
+    psd = analytic_psd().truncate(2)
+    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 100.0)
+    noise = noise_for(100.0, 2, MAGS[:2])
+    r1 = optimize_predictive(grid, noise, n_random=128, n_iter=10, seed=7)
+    r2 = optimize_predictive(grid, noise, n_random=128, n_iter=10, seed=7)
+    for x, y in zip(r1, r2):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_vectorised_equals_one_mode_at_a_time():
+    psd = analytic_psd()
+    res = modal_residuals(psd, MAGS[:3], 1000.0)
+    one = modal_residuals(psd.truncate(1), MAGS[:3], 1000.0)
+    np.testing.assert_allclose(one.residual_variance_m2[:, 0], res.residual_variance_m2[:, 0],
+                               rtol=1e-10)
+
+
+def test_powerlaw_extrapolation_continues_a_power_law():
+    f = np.linspace(0, 200, 801)
+    true = np.where(f > 0, 1e-24 * np.maximum(f, 1e-3) ** -2.5, 0.0)
+    p = true.copy()
+    p[0] = p[1]
+    g = evaluation_grid(f, p[None], 1000.0, "powerlaw", relative_resolution=0)
+    hi = g.freq_hz > 200
+    np.testing.assert_allclose(g.psd_m2_per_hz[0, hi], 1e-24 * g.freq_hz[hi] ** -2.5, rtol=1e-6)
+    expected = 1e-24 / 1.5 * (200 ** -1.5 - 500 ** -1.5)
+    assert g.extrapolated_variance_m2[0] == pytest.approx(expected, rel=1e-3)
+    gz = evaluation_grid(f, p[None], 1000.0, "zero", relative_resolution=0)
+    assert gz.extrapolated_variance_m2[0] == 0
+    # a 100 Hz loop needs no extrapolation; the noise band stops at 50 Hz
+    g100 = evaluation_grid(f, p[None], 100.0, "powerlaw", relative_resolution=0)
+    assert g100.freq_hz[-1] == 200 and g100.extrapolated_variance_m2[0] == 0
+    assert g100.noise_weight_hz.sum() == pytest.approx(50.0)
+    with pytest.raises(InputError, match="extrapolation"):
+        evaluation_grid(f, p[None], 1000.0, "cubic")
+
+
+def test_compressed_grid_preserves_variance_and_residuals():
+    psd = analytic_psd()
+    full = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 1000.0, relative_resolution=0)
+    comp = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 1000.0, relative_resolution=0.01)
+    assert comp.freq_hz.size < full.freq_hz.size / 2
+    np.testing.assert_allclose(comp.open_loop_variance_m2, full.open_loop_variance_m2, rtol=1e-12)
+    a, b = integrator_coefficients(np.array([0.05, 0.2, 0.4]))
+    ef, nf = transfer_integrals(full, a, b)
+    ec, nc = transfer_integrals(comp, a, b)
+    np.testing.assert_allclose(ec, ef, rtol=0.01, atol=1e-30)
+    np.testing.assert_allclose(nc, nf, rtol=0.01)
+
+
+def test_residual_psd_integrates_to_residual_variance():
+    psd = analytic_psd()
+    res = modal_residuals(psd, MAGS[:2], 100.0)
+    f, before, after = residual_psd(psd, res, 0)
+    np.testing.assert_allclose(np.trapezoid(after, f, axis=-1), res.residual_variance_m2[0],
+                               rtol=0.02, atol=1e-30)
+    np.testing.assert_allclose(np.trapezoid(before, f, axis=-1), psd.variance_m2(), rtol=1e-12)
+
+
+def test_best_rate_per_magnitude_and_csv_round_trip(tmp_path):
+    psd = analytic_psd()
+    mags = np.array([-4.0, 2.0, 8.0])
+    r100 = modal_residuals(psd, mags, 100.0)
+    r1k = modal_residuals(psd, mags, 1000.0)
+    best = best_rate_residuals(psd, mags, (100.0, 1000.0))
+    tot = np.minimum(r100.total_residual_variance_m2(), r1k.total_residual_variance_m2())
+    np.testing.assert_allclose(best.total_residual_variance_m2(), tot, rtol=1e-12)
+    assert best.rate_hz[0] == 1000.0           # bright star: fast loop
+    path = tmp_path / "residuals.csv"
+    write_residuals_csv(best, path)
+    back = read_residuals_csv(path)
+    for name in ("magnitudes", "rate_hz", "n_pix", "residual_variance_m2", "a", "b",
+                 "open_loop_variance_m2", "gain_margin", "noise_psd_m2_per_hz"):
+        np.testing.assert_allclose(getattr(back, name), getattr(best, name), rtol=1e-12)
+    mixed = best_per_magnitude([r100, modal_residuals(psd, mags, 100.0, "predictive")])
+    assert mixed.a.shape[-1] == 3 and mixed.b.shape[-1] == 2
+
+
+def test_parse_magnitudes_and_errors():
+    m = parse_magnitudes("-4:11:0.5")
+    assert m.size == 31 and m[0] == -4 and m[-1] == 11
+    np.testing.assert_array_equal(parse_magnitudes("0,3"), [0, 3])
+    with pytest.raises(InputError, match="magnitudes"):
+        parse_magnitudes("4:1:1")
+    with pytest.raises(InputError, match="controller"):
+        modal_residuals(analytic_psd(), [0.0], 100.0, "pid")
+    with pytest.raises(InputError, match="noise_psd"):
+        optimize_integrator(evaluation_grid(F, analytic_psd().psd_m2_per_hz, 100.0),
+                            np.ones((2, 3)))

@@ -1,0 +1,156 @@
+"""AO stage API: modal PSDs in, :class:`~yieldao.ao.products.ModalResiduals` out (paper
+section 4.1, eqs. ``PSDcorrection``, ``optimize_SI``, ``optimize_PC``, ``Mode_PSD_noise``)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..defaults import LoopParams, TelescopeParams, WFSParams
+from ..errors import InputError, check_choice, check_finite, check_integer, check_positive
+from ..wavefront.products import ModalPSD
+from . import wfs as _wfs
+from .optimize import evaluation_grid, optimize_integrator, optimize_predictive
+from .products import ModalResiduals, best_per_magnitude
+from .stability import check_controller
+from .transfer import loop_transfer_functions
+
+__all__ = ["WFSNoiseModel", "ideal_wfs", "zernike_wfs", "modal_residuals",
+           "best_rate_residuals", "residual_psd", "CONTROLLERS", "parse_magnitudes"]
+
+CONTROLLERS = ("integrator", "predictive")
+
+
+@dataclass(frozen=True)
+class WFSNoiseModel:
+    """Noise propagation of a WFS for a set of modes (app. ``sec:WFSphotonnoise``).
+
+    propagation_rad2 : (n_modes,)  ``diag((G^T G)^-1)`` [rad^2] (module notes of
+        :mod:`yieldao.ao.wfs` for the units of G)
+    n_pupil_pixels : float  flux per pixel = photon rate / n_pupil_pixels
+    ratio_to_ideal : (n_modes,)  propagation over the ideal sensor's ``beta^2 / n_pix``
+    n_pix : int  pixels across the pupil
+    kind : str  "ideal" or "zernike"
+    """
+
+    propagation_rad2: np.ndarray
+    n_pupil_pixels: float
+    ratio_to_ideal: np.ndarray
+    n_pix: int
+    kind: str
+
+
+def ideal_wfs(n_modes: int, n_pix: int = 64, wfs: WFSParams = WFSParams()) -> WFSNoiseModel:
+    """Ideal sensor: ``sigma^2 = beta^2 / N_photons`` per orthonormal mode (Guyon 2005)."""
+    npx = _wfs.pupil_pixel_count(n_pix)
+    prop = _wfs.ideal_noise_propagation(n_modes, npx, wfs.beta)
+    return WFSNoiseModel(prop, npx, np.ones(n_modes), int(n_pix), "ideal")
+
+
+def zernike_wfs(modes, mask, transmission, n_pix: int = 64, apodizer=None,
+                wfs: WFSParams = WFSParams()) -> WFSNoiseModel:
+    """Linear Zernike WFS of :func:`yieldao.ao.wfs.zernike_interaction_matrix` (dot of
+    ``wfs.zernike_dot_diameter_lod``, phase ``wfs.zernike_phase_shift_rad``)."""
+    g, neff = _wfs.zernike_interaction_matrix(
+        modes, mask, transmission, n_pix, apodizer=apodizer,
+        dot_diameter_lod=wfs.zernike_dot_diameter_lod, phase_shift_rad=wfs.zernike_phase_shift_rad)
+    prop = _wfs.noise_propagation(g)
+    return WFSNoiseModel(prop, neff, prop * neff / wfs.beta ** 2, int(n_pix), "zernike")
+
+
+def parse_magnitudes(text: str) -> np.ndarray:
+    """``"-4:11:0.5"`` -> [-4, -3.5, ..., 11] (end inclusive); ``"0,3,5"`` -> [0, 3, 5]."""
+    try:
+        if ":" in text:
+            lo, hi, step = (float(v) for v in text.split(":"))
+            if step <= 0 or hi < lo:
+                raise ValueError
+            return lo + step * np.arange(int(np.floor((hi - lo) / step + 1e-9)) + 1)
+        return np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise InputError(f"magnitudes = {text!r} must be 'start:stop:step' (step > 0, stop >= "
+                         "start) or a comma-separated list") from None
+
+
+def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str = "integrator",
+                    noise_model: WFSNoiseModel | None = None, loop: LoopParams = LoopParams(),
+                    telescope: TelescopeParams = TelescopeParams(), wfs: WFSParams = WFSParams(),
+                    seed: int = 0) -> ModalResiduals:
+    """Optimised controller and residual variance of every mode at every magnitude.
+
+    Parameters
+    ----------
+    psd : ModalPSD
+        One-sided modal PSDs of the wavefront stage.
+    magnitudes : (n_mag,)
+        Guide-star V magnitudes.
+    rate_hz : float
+        Loop rate (WFS exposure T = 1 / rate).
+    controller : {"integrator", "predictive"}
+    noise_model : WFSNoiseModel or None
+        Default: the ideal sensor with ``wfs.pixels_across_pupil`` pixels.
+    seed : int
+        Seed of the predictive optimiser's global sample.
+    """
+    if not isinstance(psd, ModalPSD):
+        raise InputError(f"psd must be a yieldao.wavefront.products.ModalPSD, got {type(psd)}")
+    check_choice("controller", controller, CONTROLLERS)
+    check_positive("rate_hz", rate_hz)
+    mags = check_finite("magnitudes", np.atleast_1d(np.asarray(magnitudes, dtype=float)))
+    if mags.ndim != 1:
+        raise InputError(f"magnitudes must be 1-D, got shape {mags.shape}")
+    n_modes = psd.n_modes
+    if noise_model is None:
+        noise_model = ideal_wfs(n_modes, wfs.pixels_across_pupil, wfs)
+    if noise_model.propagation_rad2.size != n_modes:
+        raise InputError(f"noise_model has {noise_model.propagation_rad2.size} modes, the PSD "
+                         f"has {n_modes}")
+    T = 1.0 / rate_hz
+    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, loop.psd_extrapolation,
+                           relative_resolution=loop.frequency_resolution)
+    noise = _wfs.modal_noise_psd(mags, T, noise_model.propagation_rad2,
+                                 noise_model.n_pupil_pixels, telescope, wfs)
+    gain, var_int = optimize_integrator(grid, noise, loop)
+    if controller == "integrator":
+        a, b = gain[..., None], np.ones(gain.shape + (1,))
+        var = var_int
+    else:
+        a, b, var = optimize_predictive(grid, noise, loop, integrator_gain=gain, seed=seed)
+    rep = check_controller(T, a, b, loop.pure_delay_frames, loop.min_gain_margin,
+                           loop.min_phase_margin_deg)
+    if not np.all(rep.acceptable):   # optimisers only return acceptable controllers
+        raise RuntimeError("internal error: optimiser returned a controller below the margins")
+    return ModalResiduals(
+        controller=controller, magnitudes=mags, rate_hz=rate_hz, n_pix=noise_model.n_pix,
+        open_loop_variance_m2=psd.variance_m2(), residual_variance_m2=var, a=a, b=b,
+        gain_margin=rep.gain_margin, phase_margin_deg=rep.phase_margin_deg,
+        noise_psd_m2_per_hz=noise,
+        extrapolated_variance_m2=np.broadcast_to(grid.extrapolated_variance_m2, var.shape),
+        noise_ratio_to_ideal=noise_model.ratio_to_ideal, delay_frames=loop.pure_delay_frames,
+        name=psd.name)
+
+
+def best_rate_residuals(psd: ModalPSD, magnitudes, rates_hz=None, controller="integrator",
+                        noise_model=None, loop: LoopParams = LoopParams(), **kw) -> ModalResiduals:
+    """:func:`modal_residuals` at each rate of ``rates_hz`` (default ``loop.rates_hz``), keeping
+    the best rate per magnitude (:func:`~yieldao.ao.products.best_per_magnitude`)."""
+    rates = tuple(loop.rates_hz if rates_hz is None else np.atleast_1d(rates_hz))
+    return best_per_magnitude([modal_residuals(psd, magnitudes, float(r), controller,
+                                               noise_model, loop, **kw) for r in rates])
+
+
+def residual_psd(psd: ModalPSD, res: ModalResiduals, i_mag: int, loop: LoopParams = LoopParams()):
+    """Residual one-sided PSDs ``|H|^2 PSD + |H_N|^2 N`` (eq. ``PSDcorrection``) at magnitude
+    index ``i_mag``, on the full evaluation grid of that magnitude's rate.
+
+    Returns ``(freq_hz, psd_in (n_modes, n_f), psd_out (n_modes, n_f))``.
+    """
+    i = check_integer("i_mag", i_mag, 0, res.magnitudes.size - 1)
+    rate = float(res.rate_hz[i])
+    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, rate, loop.psd_extrapolation,
+                           relative_resolution=0.0)
+    h, hn = loop_transfer_functions(grid.freq_hz, 1.0 / rate, res.a[i], res.b[i],
+                                    res.delay_frames)
+    noise = np.where(grid.freq_hz <= rate / 2, 1.0, 0.0)[None] * res.noise_psd_m2_per_hz[i][:, None]
+    return grid.freq_hz, grid.psd_m2_per_hz, np.abs(h) ** 2 * grid.psd_m2_per_hz + np.abs(hn) ** 2 * noise
+
