@@ -1,0 +1,129 @@
+"""``yieldao ao``: optimised AO residuals per mode vs guide-star magnitude (paper section 4.1)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..defaults import CONTROLLED_MODES
+from ..errors import InputError
+from .model import ideal_wfs, modal_residuals, parse_magnitudes, zernike_wfs
+from .plots import plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions
+from .products import best_per_magnitude, write_residuals_csv
+
+COMMAND = "ao"
+HELP = ("AO stage: per-mode integrator or predictive controller optimised against the "
+        "modal PSDs and Zernike-WFS photon/read noise -> residual wavefront vs guide-star "
+        "magnitude (paper section 4.1)")
+
+
+def add_arguments(p):
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--series", default=None,
+                     help="A, B, C, random (synthetic) or an OPD cube path: PCA + PSDs are "
+                          "computed by the wavefront stage (default B)")
+    src.add_argument("--psd", default=None, metavar="PSD.csv",
+                     help="modal PSDs written by `yieldao modes` (psd.csv)")
+    p.add_argument("--modes", default=None, metavar="MODES.fits",
+                   help="with --psd: modes.fits of `yieldao modes` (needed for --wfs zernike)")
+    p.add_argument("--seed", type=int, default=0, help="seed of synthetic series and of the "
+                   "predictive optimiser's global sample")
+    p.add_argument("--n-modes", type=int, default=None,
+                   help="modes to control (default: the paper's 10/8/20/40 for A/B/C/random, "
+                        "else all)")
+    p.add_argument("--controller", choices=("integrator", "predictive"), default="integrator")
+    p.add_argument("--rate", type=float, nargs="+", default=None,
+                   help="loop rate(s) [Hz]; several: best per magnitude (default loop.rates_hz)")
+    p.add_argument("--npix", type=int, nargs="+", default=None,
+                   help="WFS pixels across the pupil; several: best per magnitude "
+                        "(default wfs.pixels_across_pupil)")
+    p.add_argument("--wfs", choices=("ideal", "zernike"), default="ideal",
+                   help="WFS noise model: ideal sensor (beta) or linear Zernike WFS of the modes")
+    p.add_argument("--apodizer", default=None, metavar="APOD.npy",
+                   help="(N, N) apodizer amplitude in the WFS beam (.npy or .fits)")
+    p.add_argument("--mags", default=None, help="magnitudes 'start:stop:step' or list "
+                   "(default loop.magnitude_min:max:step = -4:11:0.5)")
+    p.add_argument("--plot-mag", type=float, default=3.0,
+                   help="magnitude of the before/after PSD figure (paper Fig. 8: V = 3)")
+    p.add_argument("--out", default="yieldao-out/ao", help="output folder")
+
+
+def _load_array(path):
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"apodizer file {str(path)!r} does not exist")
+    if path.suffix.lower() in (".fits", ".fit"):
+        from astropy.io import fits
+        return np.asarray(fits.getdata(path), dtype=float)
+    return np.load(path, allow_pickle=False).astype(float)
+
+
+def _inputs(args, config):
+    """(ModalPSD, ModalBasis or None, pupil transmission or None) from the CLI arguments."""
+    if args.psd:
+        from ..wavefront import read_modes_fits, read_psd_csv
+        psd = read_psd_csv(args.psd)
+        basis = read_modes_fits(args.modes) if args.modes else None
+        name = None
+    else:
+        from ..wavefront import get_series, modal_psd, pca_decompose
+        name = args.series or "B"
+        series = get_series(name, config, seed=args.seed)
+        n = args.n_modes or CONTROLLED_MODES.get(name, config.series.n_modes)
+        basis = pca_decompose(series, n_modes=min(n, series.n_frames))
+        psd = modal_psd(basis)
+    n_modes = args.n_modes or CONTROLLED_MODES.get(name, psd.n_modes)
+    n_modes = min(n_modes, psd.n_modes)
+    psd = psd.truncate(n_modes)
+    if basis is not None:
+        basis = basis.truncate(n_modes)
+    return psd, basis
+
+
+def _noise_model(args, basis, n_modes, n_pix, config):
+    if args.wfs == "ideal":
+        return ideal_wfs(n_modes, n_pix, config.wfs)
+    if basis is None:
+        raise InputError("--wfs zernike needs the spatial modes: use --series or --modes")
+    n = basis.modes.shape[-1]
+    from ..wavefront import make_luvoir_a_pupil
+    pupil = make_luvoir_a_pupil(n)
+    trans = pupil.transmission if pupil.transmission.shape == basis.mask.shape else \
+        basis.mask.astype(float)
+    trans = np.where(basis.mask, trans, 0.0)
+    apod = _load_array(args.apodizer) if args.apodizer else None
+    return zernike_wfs(basis.modes, basis.mask, trans, n_pix, apodizer=apod, wfs=config.wfs)
+
+
+def run(args, config) -> int:
+    loop = config.loop
+    out = Path(args.out)
+    mags = parse_magnitudes(args.mags) if args.mags else parse_magnitudes(
+        f"{loop.magnitude_min}:{loop.magnitude_max}:{loop.magnitude_step}")
+    rates = args.rate or list(loop.rates_hz)
+    npixs = args.npix or [config.wfs.pixels_across_pupil]
+    psd, basis = _inputs(args, config)
+    results = []
+    for n_pix in npixs:
+        nm = _noise_model(args, basis, psd.n_modes, n_pix, config)
+        for rate in rates:
+            results.append(modal_residuals(psd, mags, float(rate), args.controller, nm, loop,
+                                           config.telescope, config.wfs, seed=args.seed))
+    res = best_per_magnitude(results)
+    out.mkdir(parents=True, exist_ok=True)
+    write_residuals_csv(res, out / "residuals.csv")
+    plot_transfer_functions(out / "transfer_functions.png", rate_hz=100.0,
+                            delay_frames=loop.pure_delay_frames)
+    plot_residuals_vs_magnitude(out / "residuals_vs_magnitude.png", [res])
+    plot_psd_before_after(out / "psd_before_after.png", psd, res, args.plot_mag, loop=loop)
+    tot = np.sqrt(res.total_residual_variance_m2()) * 1e12
+    print(f"{psd.name}: {psd.n_modes} modes, open-loop {np.sqrt(res.total_open_loop_variance_m2()) * 1e12:.2f} pm; "
+          f"{args.controller}, rates {rates} Hz, {npixs} px, WFS {args.wfs}")
+    if args.wfs == "zernike":
+        print("noise ratio to ideal sensor per mode: "
+              + " ".join(f"{v:.2f}" for v in res.noise_ratio_to_ideal))
+    for m, t, r in zip(res.magnitudes, tot, res.rate_hz):
+        print(f"  V = {m:5.1f}: residual {t:8.3f} pm RMS at {r:g} Hz")
+    print(f"wrote {out}/residuals.csv, transfer_functions.png, residuals_vs_magnitude.png, "
+          "psd_before_after.png")
+    return 0

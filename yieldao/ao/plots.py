@@ -1,0 +1,81 @@
+"""Figures of the AO stage (paper Figs. 6, 7 and 8); matplotlib with the Agg backend."""
+from __future__ import annotations
+
+import numpy as np
+
+from .._io import atomic_path
+from ..defaults import LoopParams
+from .transfer import integrator_coefficients, loop_transfer_functions
+
+__all__ = ["plot_transfer_functions", "plot_residuals_vs_magnitude", "plot_psd_before_after"]
+
+PM = 1e-12
+
+
+def _figure(*args, **kw):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt, plt.subplots(*args, **kw)
+
+
+def _save(plt, fig, path):
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
+    plt.close(fig)
+
+
+def plot_transfer_functions(path, rate_hz: float = 100.0, gains=(0.2, 0.4, 0.6, 0.8, 1.0),
+                            delay_frames: float = 1.0):
+    """|H|^2 and |H_N|^2 of the integrator for several gains (as paper Fig. 6)."""
+    f = np.geomspace(1e-2, rate_hz / 2, 800)
+    h, hn = loop_transfer_functions(f, 1.0 / rate_hz, *integrator_coefficients(np.asarray(gains)),
+                                    delay_frames)
+    plt, (fig, ax) = _figure(1, 2, figsize=(11, 4.2))
+    for g, hi, ni in zip(gains, h, hn):
+        ax[0].loglog(f, np.abs(hi) ** 2, label=f"g = {g:g}")
+        ax[1].loglog(f, np.abs(ni) ** 2, label=f"g = {g:g}")
+    ax[0].axhline(1, color="k", lw=0.5)
+    ax[0].set(xlabel="temporal frequency [Hz]", ylabel="|H|$^2$",
+              title=f"rejection, {rate_hz:g} Hz loop, {delay_frames:g} frame delay")
+    ax[1].set(xlabel="temporal frequency [Hz]", ylabel="|H$_N$|$^2$", title="noise transfer")
+    ax[0].legend(fontsize=8)
+    _save(plt, fig, path)
+
+
+def plot_residuals_vs_magnitude(path, results, n_modes_shown: int = 8):
+    """Total and per-mode residual sigma vs magnitude, one panel per result (as Fig. 7)."""
+    results = list(results)
+    plt, (fig, axes) = _figure(1, len(results), figsize=(5.5 * len(results), 4.2), squeeze=False)
+    for ax, r in zip(axes[0], results):
+        m = r.magnitudes
+        ax.semilogy(m, np.sqrt(r.total_residual_variance_m2()) / PM, "k-", lw=2, label="total")
+        ax.axhline(np.sqrt(r.total_open_loop_variance_m2()) / PM, color="k", ls="--", lw=1,
+                   label="total, open loop")
+        sig = r.residual_sigma_pm()
+        for i in range(min(n_modes_shown, r.n_modes)):
+            ax.semilogy(m, sig[:, i], lw=0.9, label=f"mode {i + 1}")
+        rates = ", ".join(f"{v:g}" for v in np.unique(r.rate_hz))
+        ax.set(xlabel="guide-star V magnitude", ylabel="residual RMS [pm]",
+               title=f"{r.name}: {r.controller}, {rates} Hz, {int(r.n_pix[0])} px")
+        ax.legend(fontsize=7, ncol=2)
+    _save(plt, fig, path)
+
+
+def plot_psd_before_after(path, psd, result, magnitude: float, n_modes: int = 3,
+                          loop: LoopParams = LoopParams()):
+    """PSDs of the first modes before and after correction at one magnitude (as Fig. 8)."""
+    from .model import residual_psd
+    i = int(np.argmin(np.abs(result.magnitudes - magnitude)))
+    f, before, after = residual_psd(psd, result, i, loop)
+    n = min(n_modes, psd.n_modes)
+    plt, (fig, axes) = _figure(1, n, figsize=(4.5 * n, 3.8), squeeze=False)
+    for k, ax in enumerate(axes[0]):
+        ok = f > 0
+        ax.loglog(f[ok], before[k, ok], color="0.6", label="open loop")
+        ax.loglog(f[ok], after[k, ok], color="tab:red", label="closed loop")
+        ax.set(xlabel="temporal frequency [Hz]", ylabel="one-sided PSD [m$^2$/Hz]",
+               title=f"mode {k + 1}, V = {result.magnitudes[i]:g}, "
+                     f"{result.rate_hz[i]:g} Hz {result.controller}")
+        ax.legend(fontsize=8)
+    _save(plt, fig, path)
