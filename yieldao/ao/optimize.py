@@ -354,17 +354,21 @@ def _acceptable(period_s, a, b, loop):
 
 def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopParams = LoopParams(),
                         integrator_gain=None, n_random: int = 1024, n_iter: int = 60,
-                        seed: int = 0):
+                        n_global_starts: int = 3, seed: int = 0):
     """Optimal predictive controller per (magnitude, mode) (eq. ``optimize_PC``).
 
     Parameters ``theta = (a_0..a_p, b_1..b_q)`` with ``p, q = loop.predictive_p,
     loop.predictive_q``, bounded ``a_0 in [0, 1]``, the others in ``[-1, 1]`` (paper section
-    4.1.2). Two starts per (magnitude, mode): the optimised integrator (``a_0 = g, b_1 = 1``)
-    and the best acceptable controller of a seeded global sample (``n_random`` controllers,
-    half uniform in the box, half perturbed integrators). Each start is refined by a
-    vectorised compass (pattern) search that only accepts moves to controllers that pass
-    the stability test and the minimum margins, so the result is never worse than the
-    integrator start.
+    4.1.2). Starts per (magnitude, mode): the optimised integrator (``a_0 = g, b_1 = 1``)
+    and the ``n_global_starts`` best acceptable controllers of a seeded global sample
+    (``n_random`` controllers, half uniform in the box, half perturbed integrators). Each
+    start is refined by a vectorised pattern search (coordinate directions, then a random
+    orthonormal basis each iteration; step x1.5 on success, x0.5 on failure, stop below
+    1e-4) that only accepts moves to controllers passing the stability test and the
+    minimum margins, so the result is never worse than the integrator start. The best
+    refined start is returned. (A Nelder-Mead polish of the results changes the residual
+    variance by a few per cent at most on the test PSDs: the landscape is multi-modal with
+    the gain-margin constraint active, so more starts matter more than polishing.)
 
     Returns
     -------
@@ -398,16 +402,21 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     cand = np.clip(np.concatenate([box, pert]), lower, upper)
     ok = _acceptable(grid.period_s, *split(cand), loop)
     cand = cand[ok]
+    n_starts = 1 + n_global_starts
     if cand.shape[0]:
         ep, en = transfer_integrals(grid, *split(cand), loop.pure_delay_frames)
-        jc = ep[None] + noise[:, :, None] * en[None, None]
-        theta_glob = cand[np.argmin(jc, axis=-1)]
+        jc = ep[None] + noise[:, :, None] * en[None, None]          # (mag, mode, cand)
+        order = np.argsort(jc, axis=-1)[..., :n_global_starts]
+        order = np.concatenate([order, np.repeat(order[..., -1:], n_global_starts
+                                                 - order.shape[-1], -1)], -1)
+        theta_glob = cand[order]                                     # (mag, mode, s, k)
     else:
-        theta_glob = theta_int.copy()
-
-    theta = np.concatenate([theta_int.reshape(-1, k), theta_glob.reshape(-1, k)])
-    rows = np.tile(np.broadcast_to(np.arange(n_modes), (n_mag, n_modes)).ravel(), 2)
-    nlev = np.tile(noise.ravel(), 2)
+        theta_glob = np.repeat(theta_int[..., None, :], n_global_starts, -2)
+    theta = np.concatenate([theta_int.reshape(1, -1, k),
+                            np.moveaxis(theta_glob, -2, 0).reshape(n_global_starts, -1, k)])
+    theta = theta.reshape(-1, k)
+    rows = np.tile(np.broadcast_to(np.arange(n_modes), (n_mag, n_modes)).ravel(), n_starts)
+    nlev = np.tile(noise.ravel(), n_starts)
 
     def cost(th, r, nl):
         ep, en = transfer_integrals(grid, *split(th), loop.pure_delay_frames, psd_rows=r)
@@ -415,8 +424,11 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
 
     j = cost(theta, rows, nlev)
     step = np.full(theta.shape[0], 0.1)
-    dirs = np.concatenate([np.eye(k), -np.eye(k)])
-    for _ in range(n_iter):
+    for it in range(n_iter):
+        # coordinate directions, then a fresh random orthonormal basis every iteration
+        # (rotating generating set: escapes valleys along the margin constraints)
+        basis = np.eye(k) if it == 0 else np.linalg.qr(rng.normal(size=(k, k)))[0]
+        dirs = np.concatenate([basis, -basis])
         active = step > 1e-4
         if not active.any():
             break
@@ -446,8 +458,8 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
         step = np.minimum(step, 0.5)
 
     n = n_mag * n_modes
-    j2 = j.reshape(2, n)
-    th2 = theta.reshape(2, n, k)
+    j2 = j.reshape(n_starts, n)
+    th2 = theta.reshape(n_starts, n, k)
     best = np.argmin(j2, axis=0)
     th_best = th2[best, np.arange(n)].reshape(n_mag, n_modes, k)
     j_best = j2[best, np.arange(n)].reshape(n_mag, n_modes)
