@@ -18,7 +18,7 @@ from .transfer import loop_transfer_functions
 __all__ = ["WFSNoiseModel", "ideal_wfs", "zernike_wfs", "modal_residuals",
            "best_rate_residuals", "residual_psd", "CONTROLLERS", "parse_magnitudes"]
 
-CONTROLLERS = ("integrator", "predictive")
+CONTROLLERS = ("integrator", "predictive", "lqg")
 
 
 @dataclass(frozen=True)
@@ -86,7 +86,9 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
         Guide-star V magnitudes.
     rate_hz : float
         Loop rate (WFS exposure T = 1 / rate).
-    controller : {"integrator", "predictive"}
+    controller : {"integrator", "predictive", "lqg"}
+        "lqg": Kalman controller of :mod:`yieldao.ao.lqg` (beyond the paper), falling back
+        to the optimised integrator for the (magnitude, mode) where it is not better.
     noise_model : WFSNoiseModel or None
         Default: the ideal sensor with ``wfs.pixels_across_pupil`` pixels.
     seed : int
@@ -114,8 +116,12 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
     if controller == "integrator":
         a, b = gain[..., None], np.ones(gain.shape + (1,))
         var = var_int
-    else:
+    elif controller == "predictive":
         a, b, var = optimize_predictive(grid, noise, loop, integrator_gain=gain, seed=seed)
+    else:
+        from .lqg import optimize_lqg
+        a, b, var, _ = optimize_lqg(grid, noise, psd.freq_hz, psd.psd_m2_per_hz, loop,
+                                    integrator=(gain, var_int))
     rep = check_controller(T, a, b, loop.pure_delay_frames, loop.min_gain_margin,
                            loop.min_phase_margin_deg)
     if not np.all(rep.acceptable):   # optimisers only return acceptable controllers

@@ -1,0 +1,219 @@
+"""LQG (Kalman) controller per mode, evaluated in the paper's frequency-domain framework.
+
+Beyond the paper: section 4.1.2 suggests Kalman estimators (Le Roux 2004, Kulcsar 2006,
+Poyneer 2010) whose gains solve a Riccati equation. Here, per mode and per loop rate:
+
+1. **Disturbance model** fitted to the mode's one-sided PSD: vibration lines (local maxima
+   well above a running-median continuum, up to ``max_lines``) become AR(2) resonators with
+   poles ``r e^{+-i 2 pi f0 T}``, ``r = e^{-2 pi gamma T}`` (gamma = half width at half
+   maximum) and the line's variance; the continuum becomes an AR(1) with
+   ``rho = e^{-2 pi f_c T}`` (f_c = frequency where the continuum falls to half its
+   low-frequency level) and the continuum's variance. The state ``x`` stacks these blocks
+   and the modal coefficient is ``C x``.
+2. **Kalman filter** on the pseudo-open-loop measurement ``s_k = y_k + P(z) u_k``
+   (``P`` = the sampled-data plant of :mod:`yieldao.ao.stability`, ``z^-2`` for one frame of
+   delay) with measurement-noise variance ``R = N x rate/2`` (the flat one-sided noise PSD
+   integrated over the noise band); steady-state gain from
+   :func:`scipy.linalg.solve_discrete_are`.
+3. **Command** ``u_k = C A^(d) x_hat_{k|k}`` with ``d = 1 + delay`` frames of prediction
+   (minimum-variance control of the frame-averaged residual under the sampled-data model).
+   The resulting rational controller ``K(z)`` from ``s`` to ``u`` closes the loop as
+   ``H_con = K / (1 - P K) = A(z^-1) / (1 - sum b_n z^-n)``, i.e. the same ``(a, b)`` form as
+   the predictive controller, so the rejection, noise transfer, margins and residuals are
+   computed by exactly the same code as for the integrator and predictive controllers.
+
+LQG carries no guaranteed margins and the design model is an approximation of the PSD,
+so each (magnitude, mode) tries the nominal ``R`` and inflated ``R`` (detuning factors
+``r_factors``) and keeps the best controller that passes the stability test and minimum
+margins; when none does (or none beats it) the optimised integrator is kept, and the
+returned mask says where.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+from scipy.ndimage import median_filter
+from scipy.signal import ss2tf
+
+from ..defaults import LoopParams
+from .optimize import EvaluationGrid, _acceptable, _check_noise, transfer_integrals
+
+__all__ = ["fit_disturbance_model", "kalman_controller", "optimize_lqg"]
+
+
+def _ar2_variance(r, theta):
+    """Stationary variance of x_k = 2 r cos(theta) x_{k-1} - r^2 x_{k-2} + e_k per unit var(e)."""
+    a1, a2 = 2 * r * np.cos(theta), -r ** 2
+    return (1 - a2) / ((1 + a2) * ((1 - a2) ** 2 - a1 ** 2))
+
+
+def fit_disturbance_model(freq_hz, psd_m2_per_hz, period_s, max_lines: int = 3,
+                          line_threshold: float = 10.0):
+    """State-space disturbance model ``x_{k+1} = A x_k + w``, ``a_k = C x_k``, ``cov(w) = Q``.
+
+    Parameters
+    ----------
+    freq_hz, psd_m2_per_hz : (n_freq,)
+        One mode's one-sided PSD (full resolution, 0 ... data Nyquist or more).
+    period_s : float
+        Loop period T; lines above the loop Nyquist are ignored (left to the continuum).
+    max_lines : int
+        Vibration lines modelled as AR(2) resonators.
+    line_threshold : float
+        A line's peak must exceed the running-median continuum by this factor.
+
+    Returns
+    -------
+    A, C, Q : arrays (n_x, n_x), (1, n_x), (n_x, n_x); ``None`` if the PSD is zero.
+    """
+    f = np.asarray(freq_hz, float)
+    p = np.asarray(psd_m2_per_hz, float)
+    df = f[1] - f[0]
+    total = np.trapezoid(p, f)
+    if not total > 0:
+        return None
+    base = median_filter(p, size=max(5, int(round(5.0 / df)) | 1), mode="nearest")
+    base = np.minimum(base, p)
+    excess = p - base
+    fnq = 0.5 / period_s
+    peaks = [i for i in range(1, f.size - 1)
+             if p[i] >= p[i - 1] and p[i] >= p[i + 1] and p[i] > line_threshold * base[i]
+             and 0 < f[i] < fnq]
+    lines = []
+    for i in peaks:
+        half = base[i] + excess[i] / 2
+        lo = i
+        while lo > 0 and p[lo] > half:
+            lo -= 1
+        hi = i
+        while hi < f.size - 1 and p[hi] > half:
+            hi += 1
+        hwhm = max((f[hi] - f[lo]) / 2, df / 2)
+        sel = (f >= f[i] - 5 * hwhm) & (f <= f[i] + 5 * hwhm)
+        lines.append((np.trapezoid(excess[sel], f[sel]), f[i], hwhm))
+    lines = sorted(lines, reverse=True)[:max_lines]
+    blocks_a, blocks_q, c = [], [], []
+    line_var = 0.0
+    for var, f0, hwhm in lines:
+        r = np.exp(-2 * np.pi * hwhm * period_s)
+        th = 2 * np.pi * f0 * period_s
+        blocks_a.append(np.array([[2 * r * np.cos(th), -r ** 2], [1.0, 0.0]]))
+        blocks_q.append(np.diag([var / _ar2_variance(r, th), 0.0]))
+        c += [1.0, 0.0]
+        line_var += var
+    cont_var = max(total - line_var, 0.0)
+    if cont_var > 0:
+        level = base[f > 0][:max(3, int(round(0.5 / df)))].mean()
+        below = np.flatnonzero((base < level / 2) & (f > 0))
+        fc = f[below[0]] if below.size else fnq
+        rho = np.exp(-2 * np.pi * max(fc, df) * period_s)
+        blocks_a.append(np.array([[rho]]))
+        blocks_q.append(np.array([[cont_var * (1 - rho ** 2)]]))
+        c.append(1.0)
+    n = sum(b.shape[0] for b in blocks_a)
+    A = np.zeros((n, n))
+    Q = np.zeros((n, n))
+    k = 0
+    for a_, q_ in zip(blocks_a, blocks_q):
+        m = a_.shape[0]
+        A[k:k + m, k:k + m] = a_
+        Q[k:k + m, k:k + m] = q_
+        k += m
+    return A, np.array([c]), Q
+
+
+def kalman_controller(A, C, Q, r_var: float, delay_frames: float = 1.0):
+    """``(a, b)`` of the LQG controller ``H_con`` (see module notes) for one mode.
+
+    ``delay_frames`` must be an integer number of frames (the sampled-data plant is then
+    ``z^-(1 + delay)``).
+    """
+    n_d = int(round(delay_frames))
+    d = 1 + n_d
+    scale = np.trace(Q) if np.trace(Q) > 0 else 1.0      # the gain is scale-invariant
+    qs = Q / scale + 1e-12 * np.eye(A.shape[0])
+    rr = np.array([[max(r_var / scale, 1e-12)]])
+    P = solve_discrete_are(A.T, C.T, qs, rr)
+    L = P @ C.T @ np.linalg.inv(C @ P @ C.T + rr)
+    M = (np.eye(A.shape[0]) - L @ C) @ A
+    G = C @ np.linalg.matrix_power(A, d)
+    num, den = ss2tf(M, L, G @ M, G @ L)
+    num = np.atleast_2d(num)[0]
+    # K(w) = num(w) / den(w) in w = z^-1 (ss2tf gives equal-degree polynomials in z)
+    plant = np.zeros(d + 1)
+    plant[d] = 1.0                                   # P(w) = w^d
+    pk = np.convolve(plant, num)
+    denom = np.zeros(max(den.size, pk.size))
+    denom[:den.size] += den
+    denom[:pk.size] -= pk
+    denom = denom / den[0]
+    a = num / den[0]
+    b = -denom[1:]
+    return a, b
+
+
+def optimize_lqg(grid: EvaluationGrid, noise_psd_m2_per_hz, freq_hz, psd_m2_per_hz,
+                 loop: LoopParams = LoopParams(), integrator=None,
+                 r_factors=(1.0, 3.0, 10.0, 30.0, 100.0, 1e3, 1e4), max_lines: int = 3):
+    """LQG controllers per (magnitude, mode), evaluated on ``grid`` (module notes).
+
+    Parameters
+    ----------
+    grid : EvaluationGrid  of the loop rate
+    noise_psd_m2_per_hz : (n_mag, n_modes)
+    freq_hz, psd_m2_per_hz : the full-resolution input PSDs (for the model fit)
+    integrator : (gain, variance) of :func:`~yieldao.ao.optimize.optimize_integrator`, the
+        fallback.
+
+    Returns
+    -------
+    a : (n_mag, n_modes, k_a), b : (n_mag, n_modes, k_b), residual_variance_m2, is_lqg (bool)
+    """
+    n_modes = grid.psd_m2_per_hz.shape[0]
+    noise = _check_noise(noise_psd_m2_per_hz, n_modes)
+    n_mag = noise.shape[0]
+    T = grid.period_s
+    if abs(loop.pure_delay_frames - round(loop.pure_delay_frames)) > 1e-9:
+        from ..errors import InputError
+        raise InputError(f"LQG needs an integer pure delay, got {loop.pure_delay_frames}")
+    gain, var_int = integrator
+    cands = {}   # (mag, mode) -> list of (a, b)
+    for m in range(n_modes):
+        model = fit_disturbance_model(freq_hz, psd_m2_per_hz[m], T, max_lines)
+        if model is None:
+            continue
+        A, C, Q = model
+        for i in range(n_mag):
+            r0 = noise[i, m] * 0.5 / T
+            cands[(i, m)] = [kalman_controller(A, C, Q, r0 * f, loop.pure_delay_frames)
+                             for f in r_factors]
+    ka = max([len(a) for v in cands.values() for a, _ in v] + [1])
+    kb = max([len(b) for v in cands.values() for _, b in v] + [1])
+    a_out = np.zeros((n_mag, n_modes, ka))
+    b_out = np.zeros((n_mag, n_modes, kb))
+    a_out[..., 0] = gain
+    b_out[..., 0] = 1.0
+    var = np.array(var_int, dtype=float, copy=True)
+    is_lqg = np.zeros((n_mag, n_modes), bool)
+    if not cands:
+        return a_out, b_out, var, is_lqg
+    keys = list(cands)
+    flat_a = np.array([np.pad(a, (0, ka - len(a))) for k in keys for a, _ in cands[k]])
+    flat_b = np.array([np.pad(b, (0, kb - len(b))) for k in keys for _, b in cands[k]])
+    rows = np.array([k[1] for k in keys for _ in cands[k]])
+    nl = np.array([noise[k] for k in keys for _ in cands[k]])
+    ok = _acceptable(T, flat_a, flat_b, loop)
+    ep, en = transfer_integrals(grid, flat_a, flat_b, loop.pure_delay_frames, psd_rows=rows)
+    j = np.where(ok, ep + nl * en, np.inf)
+    pos = 0
+    for k in keys:
+        n = len(cands[k])
+        jj = j[pos:pos + n]
+        best = int(np.argmin(jj))
+        if jj[best] < var[k]:
+            var[k] = jj[best]
+            a_out[k] = flat_a[pos + best]
+            b_out[k] = flat_b[pos + best]
+            is_lqg[k] = True
+        pos += n
+    return a_out, b_out, var, is_lqg
