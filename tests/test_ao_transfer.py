@@ -57,9 +57,13 @@ def test_max_stable_integrator_gain_is_pi_squared_over_nine():
     """Paper's hybrid loop (H_WFS H_DAC sinc terms + 1 frame delay = 2 frames of lag):
     GM = (pi^2/9)/g with the -180 deg crossing at f = fs/6."""
     g = np.array([0.1, 0.5, 1.0])
-    gm, pm, fpc, _ = loop_margins(T, *integrator_coefficients(g), delay_frames=1.0)
-    np.testing.assert_allclose(gm * g, np.pi ** 2 / 9, rtol=1e-5)
-    np.testing.assert_allclose(fpc, 1 / (6 * T), rtol=1e-4)
+    gm, pm, fpc, _ = loop_margins(T, *integrator_coefficients(g), delay_frames=1.0,
+                                  n_freq=20_000)
+    np.testing.assert_allclose(gm * g, np.pi ** 2 / 9, rtol=1e-6)
+    np.testing.assert_allclose(fpc, 1 / (6 * T), rtol=1e-6)
+    # the default 256-point grid (used by the optimisers) is within 2e-4, on the safe side
+    gm256, *_ = loop_margins(T, *integrator_coefficients(g))
+    assert np.all((gm256 * g <= np.pi ** 2 / 9) & (gm256 * g > np.pi ** 2 / 9 * (1 - 2e-4)))
 
 
 def test_sampled_data_integrator_limit_is_one_at_fs_over_6():

@@ -354,7 +354,7 @@ def _acceptable(period_s, a, b, loop):
 
 def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopParams = LoopParams(),
                         integrator_gain=None, n_random: int = 1024, n_iter: int = 60,
-                        n_global_starts: int = 3, seed: int = 0):
+                        n_global_starts: int = 3, step_tol: float = 1e-3, seed: int = 0):
     """Optimal predictive controller per (magnitude, mode) (eq. ``optimize_PC``).
 
     Parameters ``theta = (a_0..a_p, b_1..b_q)`` with ``p, q = loop.predictive_p,
@@ -364,7 +364,7 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     (``n_random`` controllers, half uniform in the box, half perturbed integrators). Each
     start is refined by a vectorised pattern search (coordinate directions, then a random
     orthonormal basis each iteration; step x1.5 on success, x0.5 on failure, stop below
-    1e-4) that only accepts moves to controllers passing the stability test and the
+    ``step_tol``) that only accepts moves to controllers passing the stability test and the
     minimum margins, so the result is never worse than the integrator start. The best
     refined start is returned. (A Nelder-Mead polish of the results changes the residual
     variance by a few per cent at most on the test PSDs: the landscape is multi-modal with
@@ -429,7 +429,7 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
         # (rotating generating set: escapes valleys along the margin constraints)
         basis = np.eye(k) if it == 0 else np.linalg.qr(rng.normal(size=(k, k)))[0]
         dirs = np.concatenate([basis, -basis])
-        active = step > 1e-4
+        active = step > step_tol
         if not active.any():
             break
         ia = np.flatnonzero(active)

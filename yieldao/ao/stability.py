@@ -45,7 +45,7 @@ __all__ = ["margins_from_response", "loop_margins", "closed_loop_poles", "is_sta
 _POLE_TOLERANCE = 1.0 - 1e-9
 
 
-def margin_grid(period_s: float, n: int = 512) -> np.ndarray:
+def margin_grid(period_s: float, n: int = 256) -> np.ndarray:
     """Log-spaced frequencies on ``[1e-4, 1] x 1/(2T)`` used for the margin search [Hz]."""
     check_positive("period_s", period_s)
     return np.geomspace(1e-4, 1.0, n) / (2.0 * period_s)
@@ -115,7 +115,7 @@ def margins_from_response(freq_hz, response):
             np.where(zero, np.nan, f_pc), np.where(zero, np.nan, f_gc))
 
 
-def loop_margins(period_s, a, b, delay_frames: float = 1.0, n_freq: int = 512):
+def loop_margins(period_s, a, b, delay_frames: float = 1.0, n_freq: int = 256):
     """Margins of the paper's loop ``L = H_WFS H_con H_tau H_DAC`` (see module notes).
 
     Returns ``(gain_margin, phase_margin_deg, f_phase_crossing_hz, f_gain_crossover_hz)``,
