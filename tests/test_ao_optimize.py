@@ -97,6 +97,16 @@ def test_predictive_never_worse_than_integrator_and_catches_vibration():
     assert np.all(a[..., 0] >= 0) and np.all(np.abs(a) <= 1) and np.all(np.abs(b) <= 1)
 
 
+def test_predictive_residual_is_monotone_in_magnitude():
+    """A fainter star's controller is available at a brighter magnitude with less noise, so
+    the optimum cannot get worse as the star gets brighter (cross-magnitude exchange)."""
+    psd = analytic_psd().truncate(3)
+    mags = np.arange(-4.0, 11.0, 1.0)
+    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 100.0)
+    _, _, var = optimize_predictive(grid, noise_for(100.0, 3, mags), n_random=256, n_iter=30)
+    assert np.all(np.diff(var, axis=0) >= -1e-12 * var[1:])
+
+
 def test_predictive_is_seeded_and_deterministic():
     psd = analytic_psd().truncate(2)
     grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 100.0)
@@ -187,3 +197,19 @@ def test_parse_magnitudes_and_errors():
     with pytest.raises(InputError, match="noise_psd"):
         optimize_integrator(evaluation_grid(F, analytic_psd().psd_m2_per_hz, 100.0),
                             np.ones((2, 3)))
+
+
+def test_cli_writes_residuals_and_figures(tmp_path):
+    from yieldao.cli import main
+    from yieldao.wavefront import write_psd_csv
+    write_psd_csv(analytic_psd(), tmp_path / "psd.csv")
+    out = tmp_path / "ao"
+    rc = main(["ao", "--psd", str(tmp_path / "psd.csv"), "--controller", "integrator",
+               "--rate", "100", "1000", "--npix", "64", "--mags", "-4:8:4", "--out", str(out)])
+    assert rc == 0
+    res = read_residuals_csv(out / "residuals.csv")
+    assert res.magnitudes.tolist() == [-4, 0, 4, 8] and res.n_modes == 4
+    for name in ("transfer_functions.png", "residuals_vs_magnitude.png", "psd_before_after.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["ao", "--psd", str(tmp_path / "psd.csv"), "--wfs", "zernike",
+                 "--out", str(out)]) == 2          # needs the spatial modes: InputError

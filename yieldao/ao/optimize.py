@@ -422,47 +422,66 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
         ep, en = transfer_integrals(grid, *split(th), loop.pure_delay_frames, psd_rows=r)
         return ep + nl * en
 
-    j = cost(theta, rows, nlev)
-    step = np.full(theta.shape[0], 0.1)
-    for it in range(n_iter):
-        # coordinate directions, then a fresh random orthonormal basis every iteration
-        # (rotating generating set: escapes valleys along the margin constraints)
-        basis = np.eye(k) if it == 0 else np.linalg.qr(rng.normal(size=(k, k)))[0]
-        dirs = np.concatenate([basis, -basis])
-        active = step > step_tol
-        if not active.any():
-            break
-        ia = np.flatnonzero(active)
-        trial = np.clip(theta[ia, None, :] + step[ia, None, None] * dirs[None], lower, upper)
-        flat = trial.reshape(-1, k)
-        jt = cost(flat, np.repeat(rows[ia], 2 * k), np.repeat(nlev[ia], 2 * k))
-        jt = jt.reshape(ia.size, 2 * k)
-        better = jt < j[ia, None] * (1 - 1e-9)
-        # check stability/margins only for the improving trials, best first
-        jt_masked = np.where(better, jt, np.inf)
-        moved = np.zeros(ia.size, bool)
-        for _attempt in range(3):
-            cand_i = np.argmin(jt_masked, axis=1)
-            has = np.isfinite(jt_masked[np.arange(ia.size), cand_i]) & ~moved
-            if not has.any():
+    def search(theta, rows, nlev, n_iter, step0):
+        theta = theta.copy()
+        j = cost(theta, rows, nlev)
+        step = np.full(theta.shape[0], step0)
+        for it in range(n_iter):
+            # coordinate directions, then a fresh random orthonormal basis every iteration
+            # (rotating generating set: escapes valleys along the margin constraints)
+            basis = np.eye(k) if it == 0 else np.linalg.qr(rng.normal(size=(k, k)))[0]
+            dirs = np.concatenate([basis, -basis])
+            active = step > step_tol
+            if not active.any():
                 break
-            sel = np.flatnonzero(has)
-            th_new = trial[sel, cand_i[sel]]
-            acc = _acceptable(grid.period_s, *split(th_new), loop)
-            good = sel[acc]
-            theta[ia[good]] = th_new[acc]
-            j[ia[good]] = jt[good, cand_i[good]]
-            moved[good] = True
-            jt_masked[sel[~acc], cand_i[sel[~acc]]] = np.inf
-        step[ia] = np.where(moved, step[ia] * 1.5, step[ia] * 0.5)
-        step = np.minimum(step, 0.5)
+            ia = np.flatnonzero(active)
+            trial = np.clip(theta[ia, None, :] + step[ia, None, None] * dirs[None], lower, upper)
+            nd = dirs.shape[0]
+            jt = cost(trial.reshape(-1, k), np.repeat(rows[ia], nd),
+                      np.repeat(nlev[ia], nd)).reshape(ia.size, nd)
+            better = jt < j[ia, None] * (1 - 1e-9)
+            # check stability/margins only for the improving trials, best first
+            jt_masked = np.where(better, jt, np.inf)
+            moved = np.zeros(ia.size, bool)
+            for _attempt in range(3):
+                cand_i = np.argmin(jt_masked, axis=1)
+                has = np.isfinite(jt_masked[np.arange(ia.size), cand_i]) & ~moved
+                if not has.any():
+                    break
+                sel = np.flatnonzero(has)
+                th_new = trial[sel, cand_i[sel]]
+                acc = _acceptable(grid.period_s, *split(th_new), loop)
+                good = sel[acc]
+                theta[ia[good]] = th_new[acc]
+                j[ia[good]] = jt[good, cand_i[good]]
+                moved[good] = True
+                jt_masked[sel[~acc], cand_i[sel[~acc]]] = np.inf
+            step[ia] = np.where(moved, step[ia] * 1.5, step[ia] * 0.5)
+            step = np.minimum(step, 0.5)
+        return theta, j
 
+    def exchange(th_all):
+        """Best controller per (mag, mode) among all candidates found for that mode at any
+        magnitude (th_all: (n_cand, n_mag, n_modes, k)); makes the result monotone in
+        magnitude and recovers basins found at neighbouring magnitudes."""
+        nc = th_all.shape[0] * n_mag
+        cands = np.moveaxis(th_all, 2, 0).reshape(n_modes * nc, k)     # mode-major
+        r = np.repeat(np.arange(n_modes), nc)
+        ep, en = transfer_integrals(grid, *split(cands), loop.pure_delay_frames, psd_rows=r)
+        jj = ep.reshape(n_modes, 1, nc) + noise.T[:, :, None] * en.reshape(n_modes, 1, nc)
+        pick = np.argmin(jj, axis=-1)                                  # (mode, mag)
+        th = cands.reshape(n_modes, nc, k)[np.arange(n_modes)[:, None], pick]
+        return np.moveaxis(th, 0, 1), np.take_along_axis(jj, pick[..., None], -1)[..., 0].T
+
+    theta, j = search(theta, rows, nlev, n_iter, 0.1)
     n = n_mag * n_modes
-    j2 = j.reshape(n_starts, n)
-    th2 = theta.reshape(n_starts, n, k)
-    best = np.argmin(j2, axis=0)
-    th_best = th2[best, np.arange(n)].reshape(n_mag, n_modes, k)
-    j_best = j2[best, np.arange(n)].reshape(n_mag, n_modes)
+    th_all = theta.reshape(n_starts, n_mag, n_modes, k)
+    th_x, _ = exchange(th_all)
+    # polish the exchanged controllers, then exchange once more (the integrator start is
+    # kept among the candidates, so the result is never worse than the integrator)
+    th_p, _ = search(th_x.reshape(-1, k), rows[:n], nlev[:n], max(n_iter // 2, 1), 0.02)
+    th_best, j_best = exchange(np.concatenate([th_all, th_x[None],
+                                               th_p.reshape(1, n_mag, n_modes, k)]))
     a, b = split(th_best)
     return a, b, j_best
 
