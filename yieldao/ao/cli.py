@@ -50,6 +50,8 @@ def add_arguments(p):
                    "(default loop.magnitude_min:max:step = -4:11:0.5)")
     p.add_argument("--plot-mag", type=float, default=3.0,
                    help="magnitude of the before/after PSD figure (paper Fig. 8: V = 3)")
+    p.add_argument("--no-reference", action="store_true",
+                   help="do not over-plot the integrator and LQG totals in the Fig. 7 plot")
     p.add_argument("--out", default="yieldao-out/ao", help="output folder")
 
 
@@ -115,11 +117,19 @@ def run(args, config) -> int:
             results.append(modal_residuals(psd, mags, float(rate), args.controller, nm, loop,
                                            config.telescope, config.wfs, seed=args.seed))
     res = best_per_magnitude(results)
+    refs = {}
+    for ref in ("integrator", "lqg"):
+        if ref != args.controller and not args.no_reference:
+            refs[ref] = best_per_magnitude([
+                modal_residuals(psd, mags, float(rate), ref, _noise_model(args, basis, psd.n_modes,
+                                                                          n_pix, config),
+                                loop, config.telescope, config.wfs)
+                for n_pix in npixs for rate in rates])
     out.mkdir(parents=True, exist_ok=True)
     write_residuals_csv(res, out / "residuals.csv")
     plot_transfer_functions(out / "transfer_functions.png", rate_hz=100.0,
                             delay_frames=loop.pure_delay_frames)
-    plot_residuals_vs_magnitude(out / "residuals_vs_magnitude.png", [res])
+    plot_residuals_vs_magnitude(out / "residuals_vs_magnitude.png", [res], references=refs)
     plot_psd_before_after(out / "psd_before_after.png", psd, res, args.plot_mag, loop=loop)
     tot = np.sqrt(res.total_residual_variance_m2()) * 1e12
     print(f"{psd.name}: {psd.n_modes} modes, open-loop {np.sqrt(res.total_open_loop_variance_m2()) * 1e12:.2f} pm; "
@@ -127,8 +137,10 @@ def run(args, config) -> int:
     if args.wfs == "zernike":
         print("noise ratio to ideal sensor per mode: "
               + " ".join(f"{v:.2f}" for v in res.noise_ratio_to_ideal))
-    for m, t, r in zip(res.magnitudes, tot, res.rate_hz):
-        print(f"  V = {m:5.1f}: residual {t:8.3f} pm RMS at {r:g} Hz")
+    ref_tot = {k: np.sqrt(v.total_residual_variance_m2()) * 1e12 for k, v in refs.items()}
+    for i, (m, t, r) in enumerate(zip(res.magnitudes, tot, res.rate_hz)):
+        extra = "".join(f", {k} {v[i]:.3f}" for k, v in ref_tot.items())
+        print(f"  V = {m:5.1f}: residual {t:8.3f} pm RMS at {r:g} Hz{extra}")
     print(f"wrote {out}/residuals.csv, transfer_functions.png, residuals_vs_magnitude.png, "
           "psd_before_after.png")
     return 0

@@ -25,8 +25,9 @@ Poyneer 2010) whose gains solve a Riccati equation. Here, per mode and per loop 
 LQG carries no guaranteed margins and the design model is an approximation of the PSD,
 so each (magnitude, mode) tries the nominal ``R`` and inflated ``R`` (detuning factors
 ``r_factors``) and keeps the best controller that passes the stability test and minimum
-margins; when none does (or none beats it) the optimised integrator is kept, and the
-returned mask says where.
+margins; the candidates designed at all magnitudes for a mode are then evaluated at every
+magnitude and the best is kept (monotone in magnitude). Where none beats the optimised
+integrator, the integrator is kept, and the returned mask says where.
 """
 from __future__ import annotations
 
@@ -201,19 +202,20 @@ def optimize_lqg(grid: EvaluationGrid, noise_psd_m2_per_hz, freq_hz, psd_m2_per_
     flat_a = np.array([np.pad(a, (0, ka - len(a))) for k in keys for a, _ in cands[k]])
     flat_b = np.array([np.pad(b, (0, kb - len(b))) for k in keys for _, b in cands[k]])
     rows = np.array([k[1] for k in keys for _ in cands[k]])
-    nl = np.array([noise[k] for k in keys for _ in cands[k]])
     ok = _acceptable(T, flat_a, flat_b, loop)
     ep, en = transfer_integrals(grid, flat_a, flat_b, loop.pure_delay_frames, psd_rows=rows)
-    j = np.where(ok, ep + nl * en, np.inf)
-    pos = 0
-    for k in keys:
-        n = len(cands[k])
-        jj = j[pos:pos + n]
-        best = int(np.argmin(jj))
-        if jj[best] < var[k]:
-            var[k] = jj[best]
-            a_out[k] = flat_a[pos + best]
-            b_out[k] = flat_b[pos + best]
-            is_lqg[k] = True
-        pos += n
+    # every acceptable candidate designed for a mode (at any magnitude and R inflation) is
+    # evaluated at every magnitude: keeps the result monotone in magnitude
+    for m in range(n_modes):
+        sel = np.flatnonzero((rows == m) & ok)
+        if sel.size == 0:
+            continue
+        jj = ep[sel][None, :] + noise[:, m, None] * en[sel][None, :]      # (mag, cand)
+        best = np.argmin(jj, axis=1)
+        jb = jj[np.arange(n_mag), best]
+        better = jb < var[:, m]
+        var[better, m] = jb[better]
+        a_out[better, m] = flat_a[sel[best[better]]]
+        b_out[better, m] = flat_b[sel[best[better]]]
+        is_lqg[better, m] = True
     return a_out, b_out, var, is_lqg

@@ -43,15 +43,23 @@ def plot_transfer_functions(path, rate_hz: float = 100.0, gains=(0.2, 0.4, 0.6, 
     _save(plt, fig, path)
 
 
-def plot_residuals_vs_magnitude(path, results, n_modes_shown: int = 8):
-    """Total and per-mode residual sigma vs magnitude, one panel per result (as Fig. 7)."""
+def plot_residuals_vs_magnitude(path, results, n_modes_shown: int = 8, references=None):
+    """Total and per-mode residual sigma vs magnitude, one panel per result (as Fig. 7).
+
+    ``references``: optional {label: ModalResiduals} whose totals are over-plotted in every
+    panel (e.g. the LQG controller, the reference of the issue's "beyond the paper" bullet).
+    """
     results = list(results)
+    references = dict(references or {})
     plt, (fig, axes) = _figure(1, len(results), figsize=(5.5 * len(results), 4.2), squeeze=False)
     for ax, r in zip(axes[0], results):
         m = r.magnitudes
         ax.semilogy(m, np.sqrt(r.total_residual_variance_m2()) / PM, "k-", lw=2, label="total")
         ax.axhline(np.sqrt(r.total_open_loop_variance_m2()) / PM, color="k", ls="--", lw=1,
                    label="total, open loop")
+        for (label, ref), style in zip(references.items(), ("--", ":", "-.")):
+            ax.semilogy(ref.magnitudes, np.sqrt(ref.total_residual_variance_m2()) / PM,
+                        color="tab:gray", ls=style, lw=2, label=f"total, {label}")
         sig = r.residual_sigma_pm()
         for i in range(min(n_modes_shown, r.n_modes)):
             ax.semilogy(m, sig[:, i], lw=0.9, label=f"mode {i + 1}")
