@@ -123,18 +123,36 @@ def fit_disturbance_model(freq_hz, psd_m2_per_hz, period_s, max_lines: int = 3,
     return A, np.array([c]), Q
 
 
+def _riccati_iteration(A, C, Q, R, n_iter: int = 20000, tol: float = 1e-12):
+    """Prior covariance by iterating the Riccati recursion (fallback when the QZ-based
+    solver reports an ill-conditioned pencil, e.g. for very lightly damped lines)."""
+    P = Q.copy()
+    for _ in range(n_iter):
+        S = C @ P @ C.T + R
+        Pn = A @ P @ A.T - A @ P @ C.T @ np.linalg.solve(S, C @ P @ A.T) + Q
+        if np.max(np.abs(Pn - P)) <= tol * max(np.max(np.abs(Pn)), 1e-300):
+            return Pn
+        P = Pn
+    return P if np.all(np.isfinite(P)) else None
+
+
 def kalman_controller(A, C, Q, r_var: float, delay_frames: float = 1.0):
     """``(a, b)`` of the LQG controller ``H_con`` (see module notes) for one mode.
 
     ``delay_frames`` must be an integer number of frames (the sampled-data plant is then
-    ``z^-(1 + delay)``).
+    ``z^-(1 + delay)``). Returns None if the Riccati equation has no usable solution.
     """
     n_d = int(round(delay_frames))
     d = 1 + n_d
     scale = np.trace(Q) if np.trace(Q) > 0 else 1.0      # the gain is scale-invariant
     qs = Q / scale + 1e-12 * np.eye(A.shape[0])
     rr = np.array([[max(r_var / scale, 1e-12)]])
-    P = solve_discrete_are(A.T, C.T, qs, rr)
+    try:
+        P = solve_discrete_are(A.T, C.T, qs, rr)
+    except (ValueError, np.linalg.LinAlgError):
+        P = _riccati_iteration(A, C, qs, rr)
+    if P is None or not np.all(np.isfinite(P)):
+        return None
     L = P @ C.T @ np.linalg.inv(C @ P @ C.T + rr)
     M = (np.eye(A.shape[0]) - L @ C) @ A
     G = C @ np.linalg.matrix_power(A, d)
@@ -186,8 +204,11 @@ def optimize_lqg(grid: EvaluationGrid, noise_psd_m2_per_hz, freq_hz, psd_m2_per_
         A, C, Q = model
         for i in range(n_mag):
             r0 = noise[i, m] * 0.5 / T
-            cands[(i, m)] = [kalman_controller(A, C, Q, r0 * f, loop.pure_delay_frames)
-                             for f in r_factors]
+            ctrls = [kalman_controller(A, C, Q, r0 * f, loop.pure_delay_frames)
+                     for f in r_factors]
+            ctrls = [c for c in ctrls if c is not None]
+            if ctrls:
+                cands[(i, m)] = ctrls
     ka = max([len(a) for v in cands.values() for a, _ in v] + [1])
     kb = max([len(b) for v in cands.values() for _, b in v] + [1])
     a_out = np.zeros((n_mag, n_modes, ka))
