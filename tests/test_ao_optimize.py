@@ -186,6 +186,19 @@ def test_best_rate_per_magnitude_and_csv_round_trip(tmp_path):
     assert mixed.a.shape[-1] == 3 and mixed.b.shape[-1] == 2
 
 
+def test_user_controller_is_checked_and_evaluated():
+    from yieldao.ao import controller_residuals
+    from yieldao.errors import UnstableControllerError
+    psd = analytic_psd()
+    opt = modal_residuals(psd, MAGS[:2], 100.0)
+    user = controller_residuals(psd, MAGS[:2], 100.0, opt.a, opt.b)
+    np.testing.assert_allclose(user.residual_variance_m2, opt.residual_variance_m2, rtol=1e-12)
+    with pytest.raises(UnstableControllerError, match="gain margin"):
+        controller_residuals(psd, MAGS[:2], 100.0, [0.9], [1.0])     # GM 1.2 < 2.5
+    with pytest.raises(UnstableControllerError):
+        controller_residuals(psd, MAGS[:2], 100.0, [0.3, 0, 0], [1.3, 0.0])  # unstable pole
+
+
 def test_parse_magnitudes_and_errors():
     m = parse_magnitudes("-4:11:0.5")
     assert m.size == 31 and m[0] == -4 and m[-1] == 11

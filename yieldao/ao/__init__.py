@@ -7,10 +7,11 @@ Paper section 3 (AO temporal model) and 4.1 (residuals vs magnitude), appendices
     res = best_rate_residuals(psd, magnitudes, (100.0, 1000.0), "predictive")
     res.residual_variance_m2      # (n_mag, n_modes) [m^2], consumed by the contrast stage
 """
-from .model import (WFSNoiseModel, best_rate_residuals, ideal_wfs, modal_residuals,
+from .model import (WFSNoiseModel, best_rate_residuals, controller_residuals, ideal_wfs,
+                    modal_residuals,
                     parse_magnitudes, residual_psd, zernike_wfs)
 from .products import ModalResiduals, best_per_magnitude, read_residuals_csv, write_residuals_csv
 
 __all__ = ["ModalResiduals", "WFSNoiseModel", "best_per_magnitude", "best_rate_residuals",
-           "ideal_wfs", "modal_residuals", "parse_magnitudes", "read_residuals_csv",
+           "controller_residuals", "ideal_wfs", "modal_residuals", "parse_magnitudes", "read_residuals_csv",
            "residual_psd", "write_residuals_csv", "zernike_wfs"]

@@ -10,12 +10,13 @@ from ..defaults import LoopParams, TelescopeParams, WFSParams
 from ..errors import InputError, check_choice, check_finite, check_integer, check_positive
 from ..wavefront.products import ModalPSD
 from . import wfs as _wfs
-from .optimize import evaluation_grid, optimize_integrator, optimize_predictive
+from .optimize import (evaluation_grid, optimize_integrator, optimize_predictive,
+                       residual_variance)
 from .products import ModalResiduals, best_per_magnitude
-from .stability import check_controller
+from .stability import check_controller, require_stable
 from .transfer import loop_transfer_functions
 
-__all__ = ["WFSNoiseModel", "ideal_wfs", "zernike_wfs", "modal_residuals",
+__all__ = ["WFSNoiseModel", "ideal_wfs", "zernike_wfs", "modal_residuals", "controller_residuals",
            "best_rate_residuals", "residual_psd", "CONTROLLERS", "parse_magnitudes"]
 
 CONTROLLERS = ("integrator", "predictive", "lqg")
@@ -128,6 +129,51 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
         raise RuntimeError("internal error: optimiser returned a controller below the margins")
     return ModalResiduals(
         controller=controller, magnitudes=mags, rate_hz=rate_hz, n_pix=noise_model.n_pix,
+        open_loop_variance_m2=psd.variance_m2(), residual_variance_m2=var, a=a, b=b,
+        gain_margin=rep.gain_margin, phase_margin_deg=rep.phase_margin_deg,
+        noise_psd_m2_per_hz=noise,
+        extrapolated_variance_m2=np.broadcast_to(grid.extrapolated_variance_m2, var.shape),
+        noise_ratio_to_ideal=noise_model.ratio_to_ideal, delay_frames=loop.pure_delay_frames,
+        name=psd.name)
+
+
+def controller_residuals(psd: ModalPSD, magnitudes, rate_hz: float, a, b,
+                         noise_model: WFSNoiseModel | None = None,
+                         loop: LoopParams = LoopParams(), telescope: TelescopeParams = TelescopeParams(),
+                         wfs: WFSParams = WFSParams(), name: str = "user") -> ModalResiduals:
+    """Residuals of a user-given controller ``(a, b)`` (eq. ``Predictive_controller``).
+
+    ``a`` : (p + 1,), (n_modes, p + 1) or (n_mag, n_modes, p + 1); ``b`` likewise with q.
+    The controller is checked first (:func:`yieldao.ao.stability.require_stable` with the
+    ``loop`` minimum margins): an unstable one, or one below the margins, raises
+    :class:`~yieldao.errors.UnstableControllerError` naming the controller and its margins.
+    """
+    if not isinstance(psd, ModalPSD):
+        raise InputError(f"psd must be a yieldao.wavefront.products.ModalPSD, got {type(psd)}")
+    check_positive("rate_hz", rate_hz)
+    mags = check_finite("magnitudes", np.atleast_1d(np.asarray(magnitudes, dtype=float)))
+    n_modes = psd.n_modes
+    a = check_finite("a", np.asarray(a, dtype=float))
+    b = check_finite("b", np.asarray(b, dtype=float))
+    shape = (mags.size, n_modes)
+    try:
+        a = np.broadcast_to(a, shape + a.shape[-1:]).copy()
+        b = np.broadcast_to(b, shape + b.shape[-1:]).copy()
+    except ValueError:
+        raise InputError(f"a {a.shape} and b {b.shape} must broadcast to (n_mag, n_modes, k) = "
+                         f"{shape + ('k',)}") from None
+    T = 1.0 / rate_hz
+    rep = require_stable(T, a, b, loop.pure_delay_frames, loop.min_gain_margin,
+                         loop.min_phase_margin_deg)
+    if noise_model is None:
+        noise_model = ideal_wfs(n_modes, wfs.pixels_across_pupil, wfs)
+    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, loop.psd_extrapolation,
+                           relative_resolution=loop.frequency_resolution)
+    noise = _wfs.modal_noise_psd(mags, T, noise_model.propagation_rad2,
+                                 noise_model.n_pupil_pixels, telescope, wfs)
+    var = residual_variance(grid, noise, a, b, loop.pure_delay_frames)
+    return ModalResiduals(
+        controller=name, magnitudes=mags, rate_hz=rate_hz, n_pix=noise_model.n_pix,
         open_loop_variance_m2=psd.variance_m2(), residual_variance_m2=var, a=a, b=b,
         gain_margin=rep.gain_margin, phase_margin_deg=rep.phase_margin_deg,
         noise_psd_m2_per_hz=noise,
