@@ -22,7 +22,7 @@ import numpy as np
 from ..defaults import LoopParams
 from ..errors import InputError, check_choice, check_finite, check_positive
 from .stability import acceptable
-from .transfer import integrator_coefficients, loop_transfer_functions
+from .transfer import integrator_coefficients
 
 __all__ = ["EvaluationGrid", "evaluation_grid", "transfer_integrals", "max_integrator_gain",
            "optimize_integrator", "optimize_predictive", "residual_variance"]
@@ -166,7 +166,6 @@ def evaluation_grid(freq_hz, psd_m2_per_hz, rate_hz: float, extrapolation: str =
                             p[:, k:]], axis=1)
         f = np.insert(f, k, fn_loop)
     w = _trapezoid_weights(f)
-    data_var = p @ w
     extra = np.zeros(p.shape[0])
     if fn_loop > fn_data * (1 + 1e-9):
         f_ext = np.linspace(fn_data, fn_loop, n_extension + 1)[1:]
