@@ -224,5 +224,8 @@ def test_cli_writes_residuals_and_figures(tmp_path):
     assert res.magnitudes.tolist() == [-4, 0, 4, 8] and res.n_modes == 4
     for name in ("transfer_functions.png", "residuals_vs_magnitude.png", "psd_before_after.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    import pandas as pd
+    rp = pd.read_csv(out / "residual_psd.csv", comment="#")
+    assert rp.shape[1] == 1 + 2 * 4 and rp["freq_hz"].iloc[-1] == pytest.approx(500.0)
     assert main(["ao", "--psd", str(tmp_path / "psd.csv"), "--wfs", "zernike",
                  "--out", str(out)]) == 2          # needs the spatial modes: InputError

@@ -102,6 +102,25 @@ def _noise_model(args, basis, n_modes, n_pix, config):
     return zernike_wfs(basis.modes, basis.mask, trans, n_pix, apodizer=apod, wfs=config.wfs)
 
 
+def _write_residual_psd(path, psd, res, magnitude, loop):
+    """One-sided PSDs before/after correction at the magnitude nearest ``magnitude``."""
+    import pandas as pd
+
+    from .._io import atomic_path
+    from .model import residual_psd
+    i = int(np.argmin(np.abs(res.magnitudes - magnitude)))
+    f, before, after = residual_psd(psd, res, i, loop)
+    cols = {"freq_hz": f}
+    for k in range(psd.n_modes):
+        cols[f"mode_{k + 1}_open_m2_per_hz"] = before[k]
+        cols[f"mode_{k + 1}_closed_m2_per_hz"] = after[k]
+    with atomic_path(path) as tmp:
+        with open(tmp, "w") as fh:
+            fh.write(f"# one-sided PSDs before/after AO; V = {res.magnitudes[i]:g}, "
+                     f"{res.rate_hz[i]:g} Hz, {res.controller}, {int(res.n_pix[i])} px\n")
+            pd.DataFrame(cols).to_csv(fh, index=False, float_format="%.10e")
+
+
 def run(args, config) -> int:
     loop = config.loop
     out = Path(args.out)
@@ -131,16 +150,19 @@ def run(args, config) -> int:
                             delay_frames=loop.pure_delay_frames)
     plot_residuals_vs_magnitude(out / "residuals_vs_magnitude.png", [res], references=refs)
     plot_psd_before_after(out / "psd_before_after.png", psd, res, args.plot_mag, loop=loop)
+    _write_residual_psd(out / "residual_psd.csv", psd, res, args.plot_mag, loop)
     tot = np.sqrt(res.total_residual_variance_m2()) * 1e12
     print(f"{psd.name}: {psd.n_modes} modes, open-loop {np.sqrt(res.total_open_loop_variance_m2()) * 1e12:.2f} pm; "
           f"{args.controller}, rates {rates} Hz, {npixs} px, WFS {args.wfs}")
     if args.wfs == "zernike":
-        print("noise ratio to ideal sensor per mode: "
-              + " ".join(f"{v:.2f}" for v in res.noise_ratio_to_ideal))
+        for n_pix in np.unique(res.n_pix):
+            row = res.noise_ratio_to_ideal[np.flatnonzero(res.n_pix == n_pix)[0]]
+            print(f"noise ratio to ideal sensor per mode ({n_pix} px): "
+                  + " ".join(f"{v:.2f}" for v in row))
     ref_tot = {k: np.sqrt(v.total_residual_variance_m2()) * 1e12 for k, v in refs.items()}
     for i, (m, t, r) in enumerate(zip(res.magnitudes, tot, res.rate_hz)):
         extra = "".join(f", {k} {v[i]:.3f}" for k, v in ref_tot.items())
         print(f"  V = {m:5.1f}: residual {t:8.3f} pm RMS at {r:g} Hz{extra}")
-    print(f"wrote {out}/residuals.csv, transfer_functions.png, residuals_vs_magnitude.png, "
-          "psd_before_after.png")
+    print(f"wrote {out}/residuals.csv, residual_psd.csv, transfer_functions.png, "
+          "residuals_vs_magnitude.png, psd_before_after.png")
     return 0

@@ -48,8 +48,9 @@ class ModalResiduals:
     extrapolated_variance_m2 : (n_mag, n_modes)
         Open-loop variance added by the PSD extrapolation above the data Nyquist (0 when
         the loop Nyquist is below the data Nyquist or with ``extrapolation="zero"``).
-    noise_ratio_to_ideal : (n_modes,)
-        ``diag((G^T G)^-1)`` over the ideal sensor's (1 for the ideal-sensor model).
+    noise_ratio_to_ideal : (n_mag, n_modes)
+        ``diag((G^T G)^-1)`` over the ideal sensor's (1 for the ideal-sensor model); per
+        magnitude because the WFS sampling may differ (a (n_modes,) input is broadcast).
     delay_frames : float
     name : str
         Name of the input series.
@@ -93,7 +94,7 @@ class ModalResiduals:
                 raise InputError(f"{name} must have shape ({n_mag}, {n_modes}, k), got {v.shape}")
             conv[name] = v
         conv["noise_ratio_to_ideal"] = np.broadcast_to(
-            np.asarray(self.noise_ratio_to_ideal, dtype=float), (n_modes,)).copy()
+            np.asarray(self.noise_ratio_to_ideal, dtype=float), (n_mag, n_modes)).copy()
         for k, v in conv.items():
             object.__setattr__(self, k, v)
 
@@ -159,7 +160,7 @@ def best_per_magnitude(results) -> ModalResiduals:
         gain_margin=pick("gain_margin"), phase_margin_deg=pick("phase_margin_deg"),
         noise_psd_m2_per_hz=pick("noise_psd_m2_per_hz"),
         extrapolated_variance_m2=pick("extrapolated_variance_m2"),
-        noise_ratio_to_ideal=r0.noise_ratio_to_ideal, delay_frames=r0.delay_frames,
+        noise_ratio_to_ideal=pick("noise_ratio_to_ideal"), delay_frames=r0.delay_frames,
         name=r0.name)
 
 
@@ -182,7 +183,7 @@ def _to_frame(res: ModalResiduals) -> pd.DataFrame:
         "phase_margin_deg": res.phase_margin_deg[mi, mo],
         "noise_psd_m2_per_hz": res.noise_psd_m2_per_hz[mi, mo],
         "extrapolated_sigma_pm": np.sqrt(res.extrapolated_variance_m2[mi, mo]) / PM,
-        "noise_ratio_to_ideal": res.noise_ratio_to_ideal[mo],
+        "noise_ratio_to_ideal": res.noise_ratio_to_ideal[mi, mo],
         "delay_frames": res.delay_frames, "series": res.name,
     })
     return pd.DataFrame(cols)
@@ -223,5 +224,5 @@ def read_residuals_csv(path) -> ModalResiduals:
         gain_margin=grid("gain_margin"), phase_margin_deg=grid("phase_margin_deg"),
         noise_psd_m2_per_hz=grid("noise_psd_m2_per_hz"),
         extrapolated_variance_m2=(grid("extrapolated_sigma_pm") * PM) ** 2,
-        noise_ratio_to_ideal=grid("noise_ratio_to_ideal")[0],
+        noise_ratio_to_ideal=grid("noise_ratio_to_ideal"),
         delay_frames=float(df["delay_frames"].iloc[0]), name=str(df["series"].iloc[0]))
