@@ -3,15 +3,31 @@
 Paper section 3 (AO temporal model) and 4.1 (residuals vs magnitude), appendices
 ``sec:AO_loop_TF`` (transfer functions) and ``sec:WFSphotonnoise`` (WFS noise). Typical use::
 
-    from yieldao.ao import modal_residuals, best_rate_residuals, zernike_wfs
-    res = best_rate_residuals(psd, magnitudes, (100.0, 1000.0), "predictive")
+    from yieldao.ao import best_rate_residuals, zernike_wfs
+    wfs = zernike_wfs(basis.modes, basis.mask, pupil.transmission, n_pix=64, apodizer=None)
+    res = best_rate_residuals(psd, magnitudes, (100.0, 1000.0), "predictive", wfs)
     res.residual_variance_m2      # (n_mag, n_modes) [m^2], consumed by the contrast stage
+
+Modules: :mod:`~yieldao.ao.transfer` (H_WFS, H_DAC, delay, controllers, H and H_N),
+:mod:`~yieldao.ao.stability` (margins, sampled-data poles), :mod:`~yieldao.ao.wfs`
+(photometry, noise PSDs, Zernike-WFS interaction matrix), :mod:`~yieldao.ao.optimize`
+(integrator and predictive optimisers), :mod:`~yieldao.ao.lqg` (Kalman controller, beyond
+the paper), :mod:`~yieldao.ao.model` (the stage API), :mod:`~yieldao.ao.products`
+(:class:`ModalResiduals`, ``residuals.csv``), :mod:`~yieldao.ao.plots`, :mod:`~yieldao.ao.cli`.
+
+Choices where the paper is silent (each a parameter; defaults in ``defaults.LoopParams``):
+
+* stability = margins of the paper's hybrid loop on ``0 < f <= 1/(2T)`` AND poles of the
+  exact sampled-data loop inside the unit circle (``stability`` module notes);
+* PSD above the data Nyquist for faster loops: power-law continuation of the top octave
+  (``psd_extrapolation="powerlaw"``; ``"zero"`` available);
+* optimiser frequency grid merged into 1 % logarithmic bins above ``df / 0.01``;
+* Zernike-WFS noise uniform over the lit pixels at the mean flux of the (apodized) beam.
 """
 from .model import (WFSNoiseModel, best_rate_residuals, controller_residuals, ideal_wfs,
-                    modal_residuals,
-                    parse_magnitudes, residual_psd, zernike_wfs)
+                    modal_residuals, parse_magnitudes, residual_psd, zernike_wfs)
 from .products import ModalResiduals, best_per_magnitude, read_residuals_csv, write_residuals_csv
 
 __all__ = ["ModalResiduals", "WFSNoiseModel", "best_per_magnitude", "best_rate_residuals",
-           "controller_residuals", "ideal_wfs", "modal_residuals", "parse_magnitudes", "read_residuals_csv",
-           "residual_psd", "write_residuals_csv", "zernike_wfs"]
+           "controller_residuals", "ideal_wfs", "modal_residuals", "parse_magnitudes",
+           "read_residuals_csv", "residual_psd", "write_residuals_csv", "zernike_wfs"]
