@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from . import __version__
@@ -23,6 +24,9 @@ STAGE_MODULES = (
     "yieldao.yields.cli",
     "yieldao.pipeline.cli",
 )
+
+
+_NEGATIVE_VALUE = re.compile(r"^-\d+(\.\d*)?([:,][-\d.:,]*)?$|^-\.\d+$")
 
 
 def _stage_modules():
@@ -52,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     for mod in _stage_modules():
         p = sub.add_parser(mod.COMMAND, parents=[common], help=mod.HELP,
                            description=mod.HELP)
+        # let "--mags -4:11:0.5" parse: argparse only treats plain negative numbers as
+        # values (private attribute of Python 3.10-3.13; harmless if it disappears)
+        p._negative_number_matcher = _NEGATIVE_VALUE
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser

@@ -1,7 +1,6 @@
 """``yieldao ao``: optimised AO residuals per mode vs guide-star magnitude (paper section 4.1)."""
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
@@ -19,9 +18,6 @@ HELP = ("AO stage: per-mode integrator or predictive controller optimised agains
 
 
 def add_arguments(p):
-    # let "--mags -4:11:0.5" parse: argparse only treats plain negative numbers as values
-    # (private attribute, present in Python 3.10-3.13; harmless if it disappears)
-    p._negative_number_matcher = re.compile(r"^-\d+(\.\d*)?([:,][-\d.:,]*)?$|^-\.\d+$")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--series", default=None,
                      help="A, B, C, random (synthetic) or an OPD cube path: PCA + PSDs are "
