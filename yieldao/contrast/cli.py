@@ -71,33 +71,8 @@ def scenarios_from_args(args, config):
     return out, fig12, fig13
 
 
-def write_profiles_csv(maps, path):
-    """ECSV of the radial profiles: one row per (scenario, magnitude, separation)."""
-    from astropy.table import Table
-    rows = {"scenario": [], "magnitude": [], "separation_lod": [], "raw_contrast": [],
-            "static_contrast": [], "dynamic_contrast": []}
-    for label, cmap in maps:
-        for i, m in enumerate(cmap.magnitudes):
-            n = cmap.separation_lod.size
-            rows["scenario"] += [label] * n
-            rows["magnitude"] += [m] * n
-            rows["separation_lod"] += list(cmap.separation_lod)
-            rows["raw_contrast"] += list(cmap.raw_contrast[i])
-            rows["static_contrast"] += list(cmap.static_contrast)
-            rows["dynamic_contrast"] += list(cmap.dynamic_contrast[i])
-    t = Table(rows)
-    t["magnitude"].unit = "mag"
-    t["separation_lod"].description = "separation in lambda/D at the band centre"
-    for c in ("raw_contrast", "static_contrast", "dynamic_contrast"):
-        t[c].description = "normalised intensity (unocculted PSF peak = 1), azimuthal mean"
-    from .._io import atomic_path
-    with atomic_path(path) as tmp:
-        t.write(tmp, format="ascii.ecsv", overwrite=True)
-
-
 def run(args, config) -> int:
-    from .fits_io import to_fits
-    from .plots import plot_contrast_vs_magnitude, plot_npix_sweep, plot_residual_sigma
+    from .outputs import write_contrast_outputs
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cache = args.cache or str(out / "cache")
@@ -106,19 +81,7 @@ def run(args, config) -> int:
     done = run_sweep(tasks, scenario_sweep_compute, out / "scenarios", scheduler=args.scheduler,
                      n_workers=args.workers, desc="contrast scenarios")
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
-    for sc, cmap in maps.items():
-        to_fits(cmap, out / f"contrast_{sc.label()}.fits")
-    write_profiles_csv([(sc.label(), m) for sc, m in maps.items()], out / "profiles.ecsv")
-    fig10 = [(sc.series, sc.controller, m) for sc, m in maps.items()
-             if sc.series in ("A", "B", "C") and sc not in fig12 and sc not in fig13]
-    if fig10:
-        plot_contrast_vs_magnitude(fig10, out / "fig10_contrast_vs_magnitude.png")
-    if fig12:
-        plot_npix_sweep([(sc.n_pix, sc.rates_hz[0], maps[sc]) for sc in fig12],
-                        out / "fig12_npix_rate_sweep.png")
-    if fig13:
-        plot_residual_sigma([(sc.label(), maps[sc]) for sc in fig13],
-                            out / "fig13_random_segments.png")
+    write_contrast_outputs(maps, out, fig12=fig12, fig13=fig13)
     print(f"{len(maps)} scenario(s); dark-hole mean contrast at V = 0, 5, 10:")
     for sc, cmap in maps.items():
         vals = [cmap.dark_hole_mean[np.argmin(np.abs(cmap.magnitudes - v))] for v in (0, 5, 10)]

@@ -1,0 +1,34 @@
+"""``yieldao demo``: the whole pipeline on the embedded defaults."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .demo import DemoSettings, run_demo
+
+COMMAND = "demo"
+HELP = ("main job: series A/B/C/random -> modes -> AO -> contrast -> exoEarth yield, "
+        "writing every paper table and figure and report.md (paper sections 2-4)")
+
+
+def add_arguments(p):
+    p.add_argument("--out", default="yieldao-out/demo", help="output folder (cache inside)")
+    p.add_argument("--full", action="store_true",
+                   help="paper sizes: 1e4 EECs per star and a 0.5-mag LGS yield sweep")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--scheduler", default=None,
+                   help="contrast sweep on 'processes' or a Dask scheduler tcp://host:port")
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--no-progress", action="store_true")
+
+
+def run(args, config) -> int:
+    import dataclasses
+    s = DemoSettings.full() if args.full else DemoSettings()
+    s = dataclasses.replace(s, seed=args.seed, scheduler=args.scheduler, n_workers=args.workers)
+    n = run_demo(Path(args.out), config, s, progress=not args.no_progress)
+    print(f"yieldao demo: done in {n['wall_time_s']:.0f} s; report: {Path(args.out) / 'report.md'}")
+    for f in (0.5, 0.1):
+        print(f"  floor {f:g}: stable {n[f'stable_yield_f{f:g}']:.1f} EECs; relative: no AO "
+              f"{n[f'noao_rel_f{f:g}']:.3f}, LGS -4 {n[f'lgs_m4_rel_f{f:g}']:.3f}, "
+              f"NGS weighted {n[f'ngs_weighted_f{f:g}']:.3f}, NGS {n[f'ngs_f{f:g}']:.3f}")
+    return 0

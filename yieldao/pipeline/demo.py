@@ -1,0 +1,364 @@
+"""``yieldao demo``: the paper end to end on the embedded defaults.
+
+Series A, B, C and random -> PCA modes and PSDs (Table 1, Figs. 1-2) -> AO on B
+(integrator 1 kHz and predictive 100 Hz, Figs. 6-8) -> contrast maps for A/B/C with no AO,
+integrator and predictive at the best of 100 Hz / 1 kHz (Fig. 10), the WFS-sampling and
+loop-rate sweep on C (Fig. 12) and the random-segment case (Fig. 13) -> yields on C
+(stable, LGS curve with and without AO, NGS weighted, NGS per star; floors 1/2 and 1/10;
+Fig. 11) and a relative-yield comparison of A/B/C. Every stage reads the previous stage's
+products through the public APIs; the expensive products are cached in ``OUT/cache`` by
+content, so a second run only rewrites the tables, figures and the report.
+
+Reduced Monte-Carlo and grid sizes of the default run (``DemoSettings``; ``--full`` gives
+the paper's): EECs per star 2000 (1e4), LGS yield sweep every 1 mag (0.5).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .._io import NpzCache, atomic_path, content_key
+from ..defaults import CONTROLLED_MODES, PM, Config
+from ..errors import InputError
+
+__all__ = ["DemoSettings", "run_demo"]
+
+
+@dataclass(frozen=True)
+class DemoSettings:
+    """Sizes of the demo run (defaults: reduced for a ~10 minute run on 2 cores)."""
+
+    n_planets_per_star: int = 2000
+    yield_magnitude_step: float = 1.0
+    npix_sweep: tuple = (8, 16, 32, 64, 128)
+    seed: int = 0
+    scheduler: str | None = None
+    n_workers: int | None = None
+    compare_series_yields: bool = True
+
+    @classmethod
+    def full(cls) -> "DemoSettings":
+        return cls(n_planets_per_star=10_000, yield_magnitude_step=0.5)
+
+
+class _Stages:
+    """Progress bars per stage and wall-time bookkeeping."""
+
+    def __init__(self, progress: bool):
+        from tqdm.auto import tqdm
+        self.bar = tqdm(total=4, desc="yieldao demo", unit="stage", disable=not progress)
+        self.times = {}
+        self.t0 = time.perf_counter()
+
+    def done(self, name):
+        now = time.perf_counter()
+        self.times[name] = now - self.t0
+        self.t0 = now
+        self.bar.set_postfix_str(name)
+        self.bar.update(1)
+
+    def close(self):
+        self.bar.close()
+
+
+def _csv(df: pd.DataFrame, path: Path):
+    with atomic_path(path) as tmp:
+        df.to_csv(tmp, index=False, float_format="%.6g")
+
+
+# ----------------------------------------------------------------------------- stage 1
+def _stage_wavefront(out: Path, cfg: Config, s: DemoSettings, cache: str):
+    from ..wavefront import band_variance_fraction, modes_table, series_modes
+    from ..wavefront.plots import plot_modes, plot_psds
+    products, tables, numbers = {}, [], {}
+    for name in ("A", "B", "C", "random"):
+        n_modes = 60 if name == "random" else cfg.series.n_modes
+        basis, psd = series_modes(name, cfg, seed=s.seed, n_modes=n_modes, cache_dir=cache)
+        products[name] = (basis, psd)
+        t = modes_table(basis, psd, 10)
+        t.insert(0, "series", name)
+        tables.append(t)
+        plot_modes(basis, out / f"fig1_modes_{name}.png")
+        plot_psds(psd, out / f"fig2_psd_{name}.png")
+        cum = np.cumsum(basis.variance_fraction)
+        numbers[f"{name}_total_pm"] = float(np.sqrt(basis.total_variance_m2) / PM)
+        numbers[f"{name}_first3_pct"] = float(100 * cum[2])
+        numbers[f"{name}_first8_pct"] = float(100 * cum[7])
+        if name == "B":
+            numbers["B_line_16p5_pct"] = 100 * band_variance_fraction(
+                psd, 16.5, 1.5, basis.total_variance_m2)
+        if name == "random":
+            numbers["random_10_pct"] = float(100 * cum[9])
+            numbers["random_40_pct"] = float(100 * cum[39])
+    table = pd.concat(tables, ignore_index=True)
+    _csv(table, out / "table1_modes.csv")
+    return products, table, numbers
+
+
+# ----------------------------------------------------------------------------- stage 2
+def _crossing(mags, values, reference, factor):
+    """Faintest magnitude where ``values < factor * reference`` (None if never)."""
+    ok = np.flatnonzero(np.asarray(values) < factor * reference)
+    return float(mags[ok.max()]) if ok.size else None
+
+
+def _stage_ao(out: Path, cfg: Config, s: DemoSettings, products, mags):
+    from ..ao.model import modal_residuals, zernike_wfs
+    from ..ao.plots import (plot_psd_before_after, plot_residuals_vs_magnitude,
+                            plot_transfer_functions)
+    from ..ao.products import write_residuals_csv
+    from ..coronagraph.apodizer import default_apodizer
+    from ..wavefront import make_luvoir_a_pupil
+    basis, psd = products["B"]
+    n = CONTROLLED_MODES["B"]
+    pupil = make_luvoir_a_pupil(basis.mask.shape[0])
+    trans = np.where(basis.mask, pupil.transmission, 0.0)
+    noise = zernike_wfs(basis.modes[:n], basis.mask, trans, 64,
+                        apodizer=default_apodizer(basis.mask.shape[0]), wfs=cfg.wfs)
+    kw = dict(noise_model=noise, loop=cfg.loop, telescope=cfg.telescope, wfs=cfg.wfs,
+              seed=s.seed)
+    integ = modal_residuals(psd.truncate(n), mags, 1000.0, "integrator", **kw)
+    pred = modal_residuals(psd.truncate(n), mags, 100.0, "predictive", **kw)
+    write_residuals_csv(integ, out / "fig7_residuals_B_integrator_1kHz.csv")
+    write_residuals_csv(pred, out / "fig7_residuals_B_predictive_100Hz.csv")
+    plot_transfer_functions(out / "fig6_transfer_functions.png", rate_hz=100.0,
+                            delay_frames=cfg.loop.pure_delay_frames)
+    plot_residuals_vs_magnitude(out / "fig7_residuals_vs_magnitude_B.png", [integ, pred])
+    plot_psd_before_after(out / "fig8_psd_before_after_B_V3.png", psd.truncate(n), pred, 3.0,
+                          loop=cfg.loop)
+    total_ol = float(np.sqrt(psd.variance_m2().sum()))
+    rest = float(psd.variance_m2()[n:].sum())
+    tot_i = np.sqrt(integ.total_residual_variance_m2() + rest)
+    tot_p = np.sqrt(pred.total_residual_variance_m2() + rest)
+    numbers = {
+        "B_integrator_helps_below_V": _crossing(mags, tot_i, total_ol, 0.99),
+        "B_integrator_halves_at_V": _crossing(mags, tot_i, total_ol, 0.5),
+        "B_predictive_helps_below_V": _crossing(mags, tot_p, total_ol, 0.99),
+        "B_integrator_sigma_pm": dict(zip(map(float, mags), (tot_i / PM).tolist())),
+        "B_predictive_sigma_pm": dict(zip(map(float, mags), (tot_p / PM).tolist())),
+        "B_wfs_noise_ratio_to_ideal": np.asarray(noise.ratio_to_ideal).tolist(),
+    }
+    return numbers
+
+
+# ----------------------------------------------------------------------------- stage 3
+def _contrast_scenarios(mags, s: DemoSettings):
+    from ..contrast.pipeline import ContrastScenario
+    base = [ContrastScenario(series, ctrl, (100.0, 1000.0), 64, mags, seed=s.seed)
+            for series in ("A", "B", "C") for ctrl in ("open", "integrator", "predictive")]
+    fig12 = [ContrastScenario("C", "predictive", (r,), n, mags, seed=s.seed)
+             for n in s.npix_sweep for r in (100.0, 1000.0)]
+    fig13 = [ContrastScenario("random", "predictive", (1000.0,), 64, mags, seed=s.seed),
+             ContrastScenario("random", "open", (1000.0,), 64, mags, seed=s.seed)]
+    return base, fig12, fig13
+
+
+def _stage_contrast(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
+    from ..contrast.outputs import write_contrast_outputs
+    from ..contrast.pipeline import SweepTask, map_from_arrays, scenario_sweep_compute
+    from ..contrast.sweep import run_sweep
+    base, fig12, fig13 = _contrast_scenarios(mags, s)
+    everything = list(dict.fromkeys(base + fig12 + fig13))
+    tasks = [SweepTask(sc, cfg, cache) for sc in everything]
+    done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios",
+                     scheduler=s.scheduler, n_workers=s.n_workers, desc="contrast scenarios")
+    maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
+    cdir = out / "contrast"
+    cdir.mkdir(exist_ok=True)
+    write_contrast_outputs(maps, cdir, fig12=fig12, fig13=fig13[:1])
+    by = {(sc.series, sc.controller, sc.rates_hz, sc.n_pix): m for sc, m in maps.items()}
+    rows = []
+    for series in ("A", "B", "C"):
+        for ctrl in ("open", "integrator", "predictive"):
+            m = by[series, ctrl, (100.0, 1000.0), 64]
+            for v in (0.0, 5.0, 10.0):
+                i = int(np.argmin(np.abs(m.magnitudes - v)))
+                rows.append({"series": series, "controller": ctrl, "magnitude": v,
+                             "residual_rms_pm": m.metadata["residual_total_rms_pm"][i],
+                             "open_loop_rms_pm": m.metadata["total_open_loop_rms_pm"],
+                             "dark_hole_mean_contrast": m.dark_hole_mean[i],
+                             "static_contrast": m.static_dark_hole_mean,
+                             "best_rate_hz": m.metadata["best_rate_hz"][i]})
+    comparison = pd.DataFrame(rows)
+    _csv(comparison, out / "comparison_ABC.csv")
+    c_ol = by["C", "open", (100.0, 1000.0), 64]
+    b_ol = by["B", "open", (100.0, 1000.0), 64]
+    c_pred = by["C", "predictive", (100.0, 1000.0), 64]
+    c_int = by["C", "integrator", (100.0, 1000.0), 64]
+    i0 = int(np.argmin(np.abs(mags - 0.0)))
+    i5 = int(np.argmin(np.abs(mags - 5.0)))
+    c128 = by.get(("C", "predictive", (100.0,), 128))
+    numbers = {
+        "static_contrast": c_ol.static_dark_hole_mean,
+        "B_openloop_dynamic": float(b_ol.dark_hole_mean[0] - b_ol.static_dark_hole_mean),
+        "B_mean_intensity": float(b_ol.dark_hole_mean[0]),
+        "C_openloop_contrast": float(c_ol.dark_hole_mean[0]),
+        "C_V5_128px_100Hz": None if c128 is None else float(c128.dark_hole_mean[i5]),
+        "C_sigma_V0_pm": min(c_pred.metadata["residual_total_rms_pm"][i0],
+                             c_int.metadata["residual_total_rms_pm"][i0]),
+        "C_contrast_gain_V0": float(c_ol.dark_hole_mean[0] / c_pred.dark_hole_mean[i0]),
+        "random_sigma_Vm4_pm": by["random", "predictive", (1000.0,), 64]
+        .metadata["residual_total_rms_pm"][0],
+        "random_openloop_pm": by["random", "predictive", (1000.0,), 64]
+        .metadata["total_open_loop_rms_pm"],
+    }
+    return maps, by, comparison, numbers
+
+
+# ----------------------------------------------------------------------------- stage 4
+def _yield_grid(cmap, step):
+    keep = np.isclose(np.mod(cmap.magnitudes - cmap.magnitudes[0], step), 0) | \
+        np.isclose(np.mod(cmap.magnitudes - cmap.magnitudes[0], step), step)
+    return cmap.magnitudes[keep]
+
+
+def _run_yields(cmap, no_ao, params, floors, mags, scenarios, cache: str):
+    """Summary and allocation tables, cached as CSV by the content of every input."""
+    from ..contrast.pipeline import map_to_arrays
+    from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary_table
+    key = content_key("yields", map_to_arrays(cmap), map_to_arrays(no_ao), params,
+                      tuple(floors), np.asarray(mags), tuple(scenarios))
+    folder = Path(cache) / f"yields-{key[:20]}"
+    summ_path, alloc_path = folder / "summary.csv", folder / "allocations.csv"
+    if summ_path.is_file() and alloc_path.is_file() and (folder / "KEY").is_file() \
+            and (folder / "KEY").read_text() == key:
+        try:
+            return pd.read_csv(summ_path), pd.read_csv(alloc_path)
+        except Exception:  # corrupt cache: recompute
+            pass
+    setup = prepare(cmap, no_ao_map=no_ao, params=params, floor_fractions=floors)
+    results = run_scenarios(setup, floors, scenarios, lgs_magnitudes=mags)
+    summ = summary_table(results)
+    alloc = allocation_table(results, setup.catalog)
+    folder.mkdir(parents=True, exist_ok=True)
+    _csv(summ, summ_path)
+    _csv(alloc, alloc_path)
+    with atomic_path(folder / "KEY") as tmp:
+        Path(tmp).write_text(key)
+    return summ, alloc
+
+
+def _stage_yields(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
+    from ..yields.plots import plot_relative_yield, plot_targets
+    params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star)
+    floors = tuple(cfg.yields.noise_floor_fractions)
+    c_pred = by["C", "predictive", (100.0, 1000.0), 64]
+    c_open = by["C", "open", (100.0, 1000.0), 64]
+    grid = _yield_grid(c_pred, s.yield_magnitude_step)
+    summ, alloc = _run_yields(c_pred, c_open, params, floors, grid,
+                              ("stable", "lgs", "no-ao", "ngs-weighted", "ngs"), cache)
+    ydir = out / "yields"
+    ydir.mkdir(exist_ok=True)
+    _csv(summ, ydir / "summary_C_predictive.csv")
+    _csv(alloc, ydir / "allocations_C_predictive.csv")
+    plot_relative_yield(summ, out / "fig11_relative_yield_vs_lgs_magnitude.png")
+    plot_targets(alloc, ydir / "targets_distance_V.png")
+    numbers = {}
+    for f in floors:
+        sel = summ[summ.floor_fraction == f]
+        get = lambda name: sel[sel.scenario == name]  # noqa: E731
+        numbers[f"stable_yield_f{f:g}"] = float(get("stable").yield_eecs.iloc[0])
+        numbers[f"noao_rel_f{f:g}"] = float(get("no-ao").relative_yield.iloc[0])
+        lgs = get("lgs")
+        numbers[f"lgs_m4_rel_f{f:g}"] = float(lgs[np.isclose(lgs.lgs_magnitude, -4)]
+                                              .relative_yield.iloc[0])
+        numbers[f"lgs_0_rel_f{f:g}"] = float(lgs[np.isclose(lgs.lgs_magnitude, 0)]
+                                             .relative_yield.iloc[0])
+        numbers[f"ngs_weighted_f{f:g}"] = float(get("ngs-weighted").relative_yield.iloc[0])
+        numbers[f"ngs_f{f:g}"] = float(get("ngs").relative_yield.iloc[0])
+    # NGS weighting table: baseline targets per magnitude and the LGS relative yield there
+    stable_obs = alloc[(alloc.scenario == "stable")]
+    rows = []
+    for f in floors:
+        st = stable_obs[stable_obs.floor_fraction == f]
+        lg = summ[(summ.scenario == "lgs") & (summ.floor_fraction == f)]
+        nearest = lg.lgs_magnitude.to_numpy()[np.abs(
+            st.v_mag.to_numpy()[:, None] - lg.lgs_magnitude.to_numpy()[None]).argmin(axis=1)] \
+            if len(st) else np.array([])
+        for m, rel in zip(lg.lgs_magnitude, lg.relative_yield):
+            rows.append({"floor_fraction": f, "magnitude": m,
+                         "baseline_targets": int(np.sum(np.isclose(nearest, m))),
+                         "lgs_relative_yield": rel})
+    _csv(pd.DataFrame(rows), ydir / "ngs_weighting_table.csv")
+    # catalogue-driven table: per spectral type and distance bin
+    _csv(_catalogue_table(alloc), ydir / "catalogue_yield_table.csv")
+    comparison = None
+    if s.compare_series_yields:
+        comp = []
+        for series in ("A", "B", "C"):
+            pred = by[series, "predictive", (100.0, 1000.0), 64]
+            open_ = by[series, "open", (100.0, 1000.0), 64]
+            sm, _ = _run_yields(pred, open_, params, floors, np.array([-4.0, 0.0, 5.0, 10.0]),
+                                ("stable", "lgs", "no-ao", "ngs"), cache)
+            for f in floors:
+                sel = sm[sm.floor_fraction == f]
+                row = {"series": series, "floor_fraction": f,
+                       "stable_eecs": float(sel[sel.scenario == "stable"].yield_eecs.iloc[0]),
+                       "no_ao_rel": float(sel[sel.scenario == "no-ao"].relative_yield.iloc[0]),
+                       "ngs_rel": float(sel[sel.scenario == "ngs"].relative_yield.iloc[0])}
+                lg = sel[sel.scenario == "lgs"]
+                for m, rel in zip(lg.lgs_magnitude, lg.relative_yield):
+                    row[f"lgs_{m:g}_rel"] = float(rel)
+                comp.append(row)
+        comparison = pd.DataFrame(comp)
+        _csv(comparison, ydir / "comparison_ABC_yields.csv")
+    return summ, numbers, comparison
+
+
+def _catalogue_table(alloc: pd.DataFrame) -> pd.DataFrame:
+    """Targets, time and EECs per distance bin for each scenario and floor (observed stars)."""
+    if alloc.empty:
+        return pd.DataFrame()
+    bins = [0, 5, 10, 15, 20, 30, 50, np.inf]
+    a = alloc.copy()
+    a["distance_bin_pc"] = pd.cut(a.distance_pc, bins).astype(str)
+    keep = a.scenario.isin(["stable", "ngs"]) | ((a.scenario == "lgs")
+                                                & np.isclose(a.lgs_magnitude, -4))
+    g = a[keep].groupby(["scenario", "floor_fraction", "distance_bin_pc"], observed=True)
+    return g.agg(targets=("star", "count"), time_days=("total_time_s", lambda t: t.sum() / 86400),
+                 expected_eecs=("expected_eecs", "sum")).reset_index()
+
+
+# ----------------------------------------------------------------------------- main
+def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSettings(),
+             progress: bool = True) -> dict:
+    """Run the whole pipeline; write CSV tables, PNG figures and ``report.md``.
+
+    Returns the dict of key numbers (also written to ``results.json``).
+    """
+    from ..contrast.pipeline import default_magnitudes
+    from .report import write_report
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = str(out / "cache")
+    mags = np.asarray(default_magnitudes(config))
+    if not np.any(np.isclose(mags, -4)) or not np.any(np.isclose(mags, 0)):
+        raise InputError("the demo needs a magnitude grid containing -4 and 0")
+    t_start = time.perf_counter()
+    stages = _Stages(progress)
+    try:
+        products, table1, numbers = _stage_wavefront(out, config, settings, cache)
+        stages.done("wavefront")
+        numbers.update(_stage_ao(out, config, settings, products, mags))
+        stages.done("ao")
+        maps, by, comparison, more = _stage_contrast(out, config, settings, mags, cache)
+        numbers.update(more)
+        stages.done("contrast")
+        summ, more, ycomp = _stage_yields(out, config, settings, by, cache)
+        numbers.update(more)
+        stages.done("yields")
+    finally:
+        stages.close()
+    numbers["wall_time_s"] = time.perf_counter() - t_start
+    numbers["stage_times_s"] = stages.times
+    numbers["settings"] = dataclasses.asdict(settings)
+    with atomic_path(out / "results.json") as tmp:
+        Path(tmp).write_text(json.dumps(numbers, indent=2, default=float))
+    write_report(out, numbers, table1, comparison, summ, ycomp, config)
+    return numbers
