@@ -10,8 +10,8 @@ from yieldao.pipeline import DemoSettings, run_demo
 
 #: Reduced run: 1600 frames (4 s) on the 128-pixel pupil, magnitudes -4..10 every 2,
 #: WFS sampling 64 px only for Fig. 12, 300 EECs per star.
-REDUCED = apply_overrides(Config(), ["series.n_frames=1600", "loop.magnitude_max=10",
-                                     "loop.magnitude_step=2"])
+REDUCED = apply_overrides(Config(), ["series.n_frames=1600", "series.n_modes=24",
+                                     "loop.magnitude_max=10", "loop.magnitude_step=2"])
 SETTINGS = DemoSettings(n_planets_per_star=300, yield_magnitude_step=2.0, npix_sweep=(64,),
                         compare_series_yields=False)
 

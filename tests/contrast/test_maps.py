@@ -71,8 +71,8 @@ def test_magnitude_outside_the_grid_is_an_error():
 
 
 @pytest.fixture(scope="module")
-def small_maps(tmp_path_factory):
-    cache = tmp_path_factory.mktemp("cache")
+def small_maps(shared_cache):
+    cache = shared_cache
     out = {}
     for series in ("A", "C"):
         for ctrl in ("open", "integrator", "predictive"):
@@ -111,10 +111,10 @@ def test_fits_and_array_round_trips(small_maps, tmp_path):
     assert again.metadata["scenario"]["controller"] == "predictive"
 
 
-def test_dask_local_cluster_sweep_gives_the_serial_numbers(tmp_path):
+def test_dask_local_cluster_sweep_gives_the_serial_numbers(tmp_path, shared_cache):
     distributed = pytest.importorskip("distributed")
     tasks = [SweepTask(ContrastScenario("B", c, n_pix=16, magnitudes=(0.0, 6.0)), SMALL,
-                       str(tmp_path / "cache")) for c in ("open", "integrator")]
+                       str(shared_cache)) for c in ("open", "integrator")]
     serial = run_sweep(tasks, scenario_sweep_compute, tmp_path / "serial", progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
                                   dashboard_address=None) as cluster, \
@@ -125,12 +125,13 @@ def test_dask_local_cluster_sweep_gives_the_serial_numbers(tmp_path):
         assert serial[t]["raw_contrast"].tobytes() == dask[t]["raw_contrast"].tobytes()
 
 
-def test_contrast_cli_writes_maps_profiles_and_figure(tmp_path, capsys):
+def test_contrast_cli_writes_maps_profiles_and_figure(tmp_path, capsys, shared_cache):
     out = tmp_path / "c"
     rc = main(["contrast", "--series", "A,B", "--controller", "open,integrator",
                "--npix", "16", "--mags", "-4:11:5", "--out", str(out),
-               "--set", "series.n_frames=1200", "--set", "series.n_pixels=128",
-               "--set", "series.n_modes=20"])
+               "--cache", str(shared_cache),
+               "--set", "series.n_frames=1600", "--set", "series.n_pixels=128",
+               "--set", "series.n_modes=24"])
     assert rc == 0
     fits_files = sorted(out.glob("contrast_*.fits"))
     assert len(fits_files) == 4
@@ -141,8 +142,9 @@ def test_contrast_cli_writes_maps_profiles_and_figure(tmp_path, capsys):
     # a rerun finds every scenario done
     assert main(["contrast", "--series", "A,B", "--controller", "open,integrator",
                  "--npix", "16", "--mags", "-4:11:5", "--out", str(out),
-                 "--set", "series.n_frames=1200", "--set", "series.n_pixels=128",
-                 "--set", "series.n_modes=20"]) == 0
+                 "--cache", str(shared_cache),
+                 "--set", "series.n_frames=1600", "--set", "series.n_pixels=128",
+                 "--set", "series.n_modes=24"]) == 0
 
 
 def test_bad_scenarios_are_refused():
@@ -150,3 +152,36 @@ def test_bad_scenarios_are_refused():
         ContrastScenario("B", "pid")
     with pytest.raises(InputError, match="rates_hz"):
         ContrastScenario("B", "integrator", rates_hz=(0.0,))
+
+
+def test_yield_input_package_export(small_maps, tmp_path, shared_cache):
+    from astropy.io import fits
+
+    from yieldao.contrast.pipeline import write_scenario_yip
+    sc = ContrastScenario("C", "predictive", n_pix=16, magnitudes=MAGS)
+    cmap = small_maps["C", "predictive"]
+    with pytest.raises(InputError, match="grid"):
+        write_scenario_yip(sc, cmap, 0.3, tmp_path / "x", SMALL)
+    yip = write_scenario_yip(sc, cmap, 5.0, tmp_path / "yip", SMALL,
+                             cache_dir=shared_cache)
+    star = fits.getdata(yip / "stellar_intens.fits")
+    psf = fits.getdata(yip / "offax_psf.fits")
+    offsets = fits.getdata(yip / "offax_psf_offset_list.fits")
+    sky = fits.getdata(yip / "sky_trans.fits")
+    hdr = fits.getheader(yip / "stellar_intens.fits")
+    assert {"PIXSCALE", "LAMBDA", "D"} <= set(hdr)
+    assert hdr["D"] == pytest.approx(15.0) and hdr["LAMBDA"] == pytest.approx(0.55)
+    assert star.shape[0] == 1 and psf.shape[0] == offsets.shape[0]
+    # far from the mask the off-axis PSF is the unocculted one: its peak, in the same unit
+    # as the stellar map, converts the stellar map back to normalised intensity
+    far = psf[np.argmin(np.abs(offsets[:, 0] - 8.0))]
+    pix = (np.arange(star.shape[-1]) - hdr["XCENTER"]) * hdr["PIXSCALE"]
+    r = np.hypot(pix[None, :], pix[:, None])
+    in_dh = (r >= 3.5) & (r <= 12.0)
+    i5 = int(np.argmin(np.abs(cmap.magnitudes - 5.0)))
+    assert np.mean(star[0][in_dh] / far.max()) == pytest.approx(cmap.dark_hole_mean[i5],
+                                                                rel=0.1)
+    # the sky is dark behind the occulting mask and transmits away from it
+    c = sky.shape[0] // 2
+    assert sky[c, c] < 0.1 * sky.max()
+    assert 0 < sky.max() <= 1

@@ -36,6 +36,9 @@ def add_arguments(p):
                         "100 Hz and 1 kHz separately)")
     p.add_argument("--figure13", action="store_true",
                    help="also run the Fig. 13 case (random segments, predictive, 1 kHz, 64 px)")
+    p.add_argument("--yip-magnitude", type=float, default=None, metavar="V",
+                   help="also export each map at guide-star magnitude V as a yield input "
+                        "package (stellar_intens, offax_psf, sky_trans FITS) in OUT/yip_*")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--scheduler", default=None,
                    help="'processes' (local pool) or a Dask scheduler address tcp://host:port")
@@ -82,6 +85,11 @@ def run(args, config) -> int:
                      n_workers=args.workers, desc="contrast scenarios")
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
     write_contrast_outputs(maps, out, fig12=fig12, fig13=fig13)
+    if args.yip_magnitude is not None:
+        from .pipeline import write_scenario_yip
+        for sc, cmap in maps.items():
+            write_scenario_yip(sc, cmap, args.yip_magnitude,
+                               out / f"yip_{sc.label()}_V{args.yip_magnitude:g}", config, cache)
     print(f"{len(maps)} scenario(s); dark-hole mean contrast at V = 0, 5, 10:")
     for sc, cmap in maps.items():
         vals = [cmap.dark_hole_mean[np.argmin(np.abs(cmap.magnitudes - v))] for v in (0, 5, 10)]

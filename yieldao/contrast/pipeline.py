@@ -31,6 +31,7 @@ from .maps import contrast_map, modal_variances
 from .products import ContrastMap
 
 __all__ = ["ContrastScenario", "SweepTask", "default_magnitudes", "compute_contrast",
+           "write_scenario_yip",
            "map_to_arrays", "map_from_arrays", "scenario_sweep_compute", "CONTROLLERS"]
 
 CONTROLLERS = ("open", "integrator", "predictive", "lqg")
@@ -148,8 +149,34 @@ def compute_contrast(scenario: ContrastScenario, config: Config = Config(),
             "residual_total_rms_pm": (np.sqrt(res_var.sum(axis=1)
                                               + psd.variance_m2()[n_ctrl:].sum()) * 1e12
                                       ).tolist(),
-            "noise_ratio_to_ideal": np.asarray(ratio).tolist()}
+            "noise_ratio_to_ideal": np.asarray(ratio).tolist(),
+            "variances_m2": var.tolist()}
     return contrast_map(sens, mags, var, label=scenario.label(), metadata=meta)
+
+
+def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude: float,
+                       out_dir, config: Config = Config(), cache_dir=None):
+    """Yield input package (:mod:`yieldao.contrast.export`) of a computed scenario at one
+    guide-star magnitude of its grid."""
+    from ..coronagraph.aplc import make_aplc
+    from ..wavefront import series_modes
+    from .export import write_yield_input_package
+    i = np.flatnonzero(np.isclose(cmap.magnitudes, magnitude))
+    if i.size == 0:
+        raise InputError(f"magnitude {magnitude:g} is not on the map's grid "
+                         f"{cmap.magnitudes.tolist()}")
+    n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
+    basis, _ = series_modes(scenario.series, config, seed=scenario.seed,
+                            n_modes=max(config.series.n_modes, n_needed),
+                            rms_scale=scenario.rms_scale, cache_dir=cache_dir)
+    pupil, sens = _sensitivity(scenario, basis, config, cache_dir)
+    var = np.asarray(cmap.metadata["variances_m2"])[i[0]]
+    model = make_aplc(pupil.transmission, _apodizer(config, pupil.n_pixels),
+                      config.coronagraph, diameter_m=pupil.diameter_m)
+    return write_yield_input_package(
+        out_dir, model, sens.intensity(var), diameter_m=pupil.diameter_m,
+        inscribed_m=config.telescope.inscribed_diameter_m,
+        provenance={"scenario": scenario.label(), "guide_star_v": float(magnitude)})
 
 
 # ----------------------------------------------------------------------------- sweeps
