@@ -6,7 +6,7 @@ from yieldao.ao.stability import (check_controller, closed_loop_poles, is_stable
                                   loop_margins, margin_grid, margins_from_response,
                                   require_stable)
 from yieldao.ao.transfer import (h_controller, h_wfs, integrator_coefficients,
-                                 loop_transfer_functions, open_loop)
+                                 loop_transfer_functions, open_loop, rejection)
 from yieldao.errors import InputError, UnstableControllerError
 
 T = 1e-2  # 100 Hz loop
@@ -126,3 +126,16 @@ def test_bad_input_names_field():
         h_wfs([-1.0], T)
     with pytest.raises(InputError, match="delay_frames"):
         closed_loop_poles([0.1], [1.0], delay_frames=-1)
+
+
+def test_paper_fig6_requirement_relaxation_at_1hz():
+    """Section 3.3: at 100 Hz without noise, a 10 pm requirement at 1 Hz is relaxed to ~30 pm
+    with g = 0.2 and ~100 pm with g = 0.6, i.e. |H(1 Hz)| ~ 1/3 and ~ 1/10
+    (we get 1/3.24 and 1/9.51)."""
+    h = rejection(np.array([1.0]), T, *integrator_coefficients(np.array([0.2, 0.6])))[:, 0]
+    np.testing.assert_allclose(1 / np.abs(h), [3.0, 10.0], rtol=0.1)
+    # AO cut-off (first f where |H|^2 reaches 1) grows with the gain
+    f = np.linspace(0.1, 50, 5000)
+    H = rejection(f, T, *integrator_coefficients(np.array([0.2, 0.4, 0.6])))
+    cutoff = np.array([f[np.flatnonzero(np.abs(x) >= 1)[0]] for x in H])
+    assert np.all(np.diff(cutoff) > 0)
