@@ -129,13 +129,48 @@ class CoronagraphParams:
     """LUVOIR-A narrow-field APLC ([P22] section 2.3, Table 2)."""
 
     band_center_m: float = 550e-9
-    bandwidth_fraction: float = 0.20
+    #: Band of the contrast computation. The paper uses 20 %; the shipped default apodizer
+    #: is a 10 % design (like the STScI small-mask design), whose static contrast over
+    #: 20 % is 3.9e-8 -- a floor that would hide every AO effect. The package default is
+    #: therefore 10 %; set 0.20 with an apodizer designed for it (``yieldao coronagraph
+    #: --design``, or a FITS file) to follow the paper exactly.
+    bandwidth_fraction: float = 0.10
     n_wavelengths: int = 5
     fpm_radius_mas: float = 26.5
     lyot_inner_fraction: float = 0.12
     lyot_outer_fraction: float = 0.982
+    #: Diameter the Lyot-stop fractions refer to [m]: the inscribed diameter, as in the
+    #: STScI LUVOIR-A APLC designs (aplc-optimization, ``lyot_ref_diam = 13.5``).
+    lyot_reference_diameter_m: float = 13.5
     dark_hole_inner_lod: float = 3.5
     dark_hole_outer_lod: float = 12.0
+    # --- compact-model numerics (paper silent; choices documented in yieldao.coronagraph.aplc)
+    #: Science-image sampling [px per lambda0/D] and half-width [lambda0/D] (covers the 12
+    #: lambda/D OWA with margin; 3 px per lambda/D > Nyquist for intensities).
+    image_sampling_px_per_lod: float = 3.0
+    image_half_width_lod: float = 13.0
+    #: Sampling of the occulting-mask plane [px per lambda0/D] and anti-aliasing
+    #: supersampling of the mask edge (Babinet/Soummer trick, Soummer et al. 2007).
+    fpm_sampling_px_per_lod: float = 12.0
+    fpm_supersampling: int = 8
+    #: Photometric core for throughput: "aperture" (radius below, AYO habit, Stark et al.
+    #: 2014 use 0.7 lambda/D) or "halfmax" (pixels above half the off-axis PSF peak).
+    core_definition: str = "aperture"
+    core_radius_lod: float = 0.7
+    throughput_max_separation_lod: float = 16.0
+    throughput_step_lod: float = 0.25
+    # --- apodizer LP design (Zimmerman et al. 2016 formulation; sizes measured in
+    # benchmarks/coronagraph.py). Band, contrast and wavelengths of the STScI LUVOIR-A
+    # small-mask survey (aplc-optimization: BW 10 %, 5 wavelengths, 1e-10); a 20 % band
+    # with this mask / Lyot stop leaves < 1 % transmission (measured, see data/*.md).
+    design_bandwidth_fraction: float = 0.10
+    design_n_wavelengths: int = 5
+    #: Apodizer cells of design_block x design_block pupil pixels (LP size of a 64-cell
+    #: design, constraints exact on the 128-pixel pupil).
+    design_block: int = 2
+    design_contrast: float = 1e-10
+    design_image_sampling_px_per_lod: float = 2.0
+    design_solver: str = "HIGHS"
 
 
 @dataclass(frozen=True)
@@ -179,6 +214,57 @@ class YieldParams:
     telescope_diameter_m: float = 15.0
     iwa_lod: float = 3.5
     owa_lod: float = 12.0
+    # --- yield engine (yieldao.yields); [S14] sec. 2-3, [S19] Table 3 unless stated
+    #: Photon collecting area of LUVOIR-A [L19] (~135 m^2); also sets the unocculted
+    #: PSF peak, A / D^2 of the total energy per (lambda/D)^2 (Fraunhofer).
+    collecting_area_m2: float = 135.0
+    #: Photon flux density of a V = 0 star at 550 nm [ph m^-2 s^-1 nm^-1] ([P22] Table 2).
+    vega_photon_flux_ph_m2_s_nm: float = 1.0e8
+    #: End-to-end optical throughput excluding the coronagraph core throughput and QE
+    #: (LUVOIR-A ECLIPS-like coatings, [L19]).
+    optics_throughput: float = 0.35
+    #: Detector (EMCCD, photon counting) [S19]: QE, dark, clock-induced charge, read noise.
+    quantum_efficiency: float = 0.9
+    dark_current_e_pix_s: float = 3.0e-5
+    cic_e_pix_frame: float = 1.3e-3
+    read_noise_e_pix: float = 0.0
+    frame_time_s: float = 1000.0
+    #: Detector pixels per (lambda/D)^2 of photometric core: Nyquist imaging (0.5 lambda/D
+    #: pixels) for detection; IFS with Nyquist lenslets and 2 pixels per spectral element
+    #: per lenslet for characterisation (choice, after [S19] sec. 2).
+    detection_pixels_per_lod2: float = 4.0
+    characterisation_pixels_per_lod2: float = 8.0
+    #: Fraction of the off-axis PSF energy inside the photometric core (Airy, r = 0.7 l/D);
+    #: extended-source (sky) throughput = core throughput / this fraction [S14] sec. 2.2.
+    core_energy_fraction: float = 0.68
+    #: V surface brightness of 1 zodi of exozodi at the EEID of a solar twin [mag/arcsec^2]
+    #: [S14] eq. 8; absolute V magnitude and Teff of the Sun.
+    exozodi_mag_arcsec2_per_zodi: float = 22.0
+    sun_abs_v_mag: float = 4.83
+    sun_teff_k: float = 5778.0
+    #: The noise-floor fractions are 5-sigma values ([P22] sec. 4.3): sigma = f C / 5.
+    noise_floor_sigma: float = 5.0
+    #: Dynamic contrast scales as (lambda_ref / lambda)^this at another wavelength (the
+    #: phase of a fixed OPD goes as 1/lambda); the static part is kept in lambda/D.
+    dynamic_contrast_lambda_power: float = 2.0
+    #: Overheads per observation: fixed (slew, settle, dark-hole touch-up) and a
+    #: multiplicative factor on the exposure (wavefront control) [S19] sec. 2.
+    overhead_fixed_s: float = 3600.0
+    overhead_multiplier: float = 1.1
+    #: Per-visit exposure grid of the completeness curves [s] (log-spaced, up to the
+    #: maximum single observation).
+    time_grid_min_s: float = 10.0
+    time_grid_points: int = 64
+    #: Total time allowed on one star (detections + characterisation) [s]; inf = no cap.
+    max_time_per_star_s: float = float("inf")
+    #: Exclude stars with a known companion closer than this [arcsec] ([S19], [L19]).
+    exclude_binaries_within_arcsec: float = 10.0
+    #: Orbital phases (visits) at which each EEC may be detected: 1 = single-visit
+    #: completeness (default, conservative); 6 = any of the six visits ([S15] revisits,
+    #: independent uniform phases) at 6x the photometry cost.
+    detection_epochs: int = 1
+    #: Seed of the Monte Carlo planet population.
+    seed: int = 20220613
 
 
 @dataclass(frozen=True)
