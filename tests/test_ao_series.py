@@ -60,3 +60,24 @@ def test_series_c_total_drops_towards_30_pm_at_v0():
     tot = _sigma_pm(best_rate_residuals(psd, MAGS, (100.0, 1000.0), "predictive"))
     assert np.sqrt(psd.variance_m2().sum()) * 1e12 == pytest.approx(114, rel=0.05)
     assert tot[8] == pytest.approx(24.7, rel=0.1)
+
+
+@pytest.mark.slow
+def test_series_b_with_aplc_apodizer_reproduces_paper_integrator_statement():
+    """With the shipped APLC apodizer in the WFS beam the Zernike-WFS noise is ~8-16x the
+    ideal sensor's, and the 1 kHz integrator halves the total sigma only for V <~ -2.75
+    (paper: V ~ -2.3) and stops helping by 1 % near V ~ 2.5 (paper: V ~ 1). Pinned values
+    computed with this code on 2026-12-13."""
+    from importlib import resources
+
+    from astropy.io import fits
+    apod = fits.getdata(resources.files("yieldao") / "data" / "aplc_apodizer_default.fits")
+    basis, psd = _products("B", 8)
+    zw = zernike_wfs(basis.modes, basis.mask, make_luvoir_a_pupil(128).transmission, 64,
+                     apodizer=np.asarray(apod, dtype=float))
+    assert np.all((zw.ratio_to_ideal > 5) & (zw.ratio_to_ideal < 20))
+    mags = parse_magnitudes("-4:4:0.25")
+    tot = _sigma_pm(modal_residuals(psd, mags, 1000.0, "integrator", zw))
+    ol = np.sqrt(psd.variance_m2().sum()) * 1e12
+    assert mags[tot < ol / 2].max() == pytest.approx(-2.75, abs=0.5)
+    assert mags[tot < 0.99 * ol].max() == pytest.approx(2.5, abs=0.75)

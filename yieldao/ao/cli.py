@@ -44,8 +44,9 @@ def add_arguments(p):
                         "(default wfs.pixels_across_pupil)")
     p.add_argument("--wfs", choices=("ideal", "zernike"), default="ideal",
                    help="WFS noise model: ideal sensor (beta) or linear Zernike WFS of the modes")
-    p.add_argument("--apodizer", default=None, metavar="APOD.npy",
-                   help="(N, N) apodizer amplitude in the WFS beam (.npy or .fits)")
+    p.add_argument("--apodizer", default=None, metavar="APOD.fits",
+                   help="(N, N) apodizer amplitude in the WFS beam (.npy or .fits, same "
+                        "sampling as the modes); 'default' = the shipped APLC design")
     p.add_argument("--mags", default=None, help="magnitudes 'start:stop:step' or list "
                    "(default loop.magnitude_min:max:step = -4:11:0.5)")
     p.add_argument("--plot-mag", type=float, default=3.0,
@@ -56,6 +57,9 @@ def add_arguments(p):
 
 
 def _load_array(path):
+    if path == "default":       # the coronagraph stage's shipped APLC design (package data)
+        from importlib import resources
+        path = resources.files("yieldao") / "data" / "aplc_apodizer_default.fits"
     path = Path(path)
     if not path.is_file():
         raise InputError(f"apodizer file {str(path)!r} does not exist")
