@@ -180,8 +180,17 @@ def test_best_rate_per_magnitude_and_csv_round_trip(tmp_path):
     write_residuals_csv(best, path)
     back = read_residuals_csv(path)
     for name in ("magnitudes", "rate_hz", "n_pix", "residual_variance_m2", "a", "b",
-                 "open_loop_variance_m2", "gain_margin", "noise_psd_m2_per_hz"):
+                 "open_loop_variance_m2", "gain_margin", "noise_psd_m2_per_hz",
+                 "noise_ratio_to_ideal", "noise_ratio_to_ideal_by_mag"):
         np.testing.assert_allclose(getattr(back, name), getattr(best, name), rtol=1e-12)
+    # a WFS-sampling sweep keeps the noise ratio of the sampling chosen at each magnitude
+    from yieldao.ao.model import WFSNoiseModel
+    nm = ideal_wfs(4, 64)
+    worse = WFSNoiseModel(nm.propagation_rad2 * 5, nm.n_pupil_pixels, nm.ratio_to_ideal * 5,
+                          16, "scaled")
+    sweep = best_per_magnitude([modal_residuals(psd, mags, 1000.0, noise_model=worse), r1k])
+    np.testing.assert_array_equal(sweep.n_pix[:2], 64)
+    np.testing.assert_array_equal(sweep.noise_ratio_to_ideal_by_mag[:2], 1.0)
     mixed = best_per_magnitude([r100, modal_residuals(psd, mags, 100.0, "predictive")])
     assert mixed.a.shape[-1] == 3 and mixed.b.shape[-1] == 2
 

@@ -160,7 +160,7 @@ def run(args, config) -> int:
           f"{args.controller}, rates {rates} Hz, {npixs} px, WFS {args.wfs}")
     if args.wfs == "zernike":
         for n_pix in np.unique(res.n_pix):
-            row = res.noise_ratio_to_ideal[np.flatnonzero(res.n_pix == n_pix)[0]]
+            row = res.noise_ratio_to_ideal_by_mag[np.flatnonzero(res.n_pix == n_pix)[0]]
             print(f"noise ratio to ideal sensor per mode ({n_pix} px): "
                   + " ".join(f"{v:.2f}" for v in row))
     ref_tot = {k: np.sqrt(v.total_residual_variance_m2()) * 1e12 for k, v in refs.items()}

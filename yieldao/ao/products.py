@@ -48,9 +48,9 @@ class ModalResiduals:
     extrapolated_variance_m2 : (n_mag, n_modes)
         Open-loop variance added by the PSD extrapolation above the data Nyquist (0 when
         the loop Nyquist is below the data Nyquist or with ``extrapolation="zero"``).
-    noise_ratio_to_ideal : (n_mag, n_modes)
-        ``diag((G^T G)^-1)`` over the ideal sensor's (1 for the ideal-sensor model); per
-        magnitude because the WFS sampling may differ (a (n_modes,) input is broadcast).
+    noise_ratio_to_ideal : (n_modes,)
+        ``diag((G^T G)^-1)`` over the ideal sensor's (1 for the ideal-sensor model), for
+        the WFS sampling used at the first magnitude.
     delay_frames : float
     name : str
         Name of the input series.
@@ -71,6 +71,9 @@ class ModalResiduals:
     noise_ratio_to_ideal: np.ndarray
     delay_frames: float = 1.0
     name: str = "series"
+    #: (n_mag, n_modes) noise ratio for the WFS sampling used at each magnitude (differs
+    #: between rows after a WFS-sampling sweep); default: ``noise_ratio_to_ideal`` broadcast.
+    noise_ratio_to_ideal_by_mag: np.ndarray | None = None
 
     def __post_init__(self):
         mags = np.atleast_1d(np.asarray(self.magnitudes, dtype=float))
@@ -93,8 +96,14 @@ class ModalResiduals:
             if v.ndim != 3 or v.shape[:2] != (n_mag, n_modes):
                 raise InputError(f"{name} must have shape ({n_mag}, {n_modes}, k), got {v.shape}")
             conv[name] = v
-        conv["noise_ratio_to_ideal"] = np.broadcast_to(
-            np.asarray(self.noise_ratio_to_ideal, dtype=float), (n_mag, n_modes)).copy()
+        by_mag = (self.noise_ratio_to_ideal if self.noise_ratio_to_ideal_by_mag is None
+                  else self.noise_ratio_to_ideal_by_mag)
+        try:
+            by_mag = np.broadcast_to(np.asarray(by_mag, dtype=float), (n_mag, n_modes)).copy()
+        except ValueError:
+            raise InputError(f"noise ratio must broadcast to ({n_mag}, {n_modes})") from None
+        conv["noise_ratio_to_ideal_by_mag"] = by_mag
+        conv["noise_ratio_to_ideal"] = by_mag[0].copy()
         for k, v in conv.items():
             object.__setattr__(self, k, v)
 
@@ -160,7 +169,8 @@ def best_per_magnitude(results) -> ModalResiduals:
         gain_margin=pick("gain_margin"), phase_margin_deg=pick("phase_margin_deg"),
         noise_psd_m2_per_hz=pick("noise_psd_m2_per_hz"),
         extrapolated_variance_m2=pick("extrapolated_variance_m2"),
-        noise_ratio_to_ideal=pick("noise_ratio_to_ideal"), delay_frames=r0.delay_frames,
+        noise_ratio_to_ideal=pick("noise_ratio_to_ideal_by_mag")[0],
+        noise_ratio_to_ideal_by_mag=pick("noise_ratio_to_ideal_by_mag"), delay_frames=r0.delay_frames,
         name=r0.name)
 
 
@@ -183,7 +193,7 @@ def _to_frame(res: ModalResiduals) -> pd.DataFrame:
         "phase_margin_deg": res.phase_margin_deg[mi, mo],
         "noise_psd_m2_per_hz": res.noise_psd_m2_per_hz[mi, mo],
         "extrapolated_sigma_pm": np.sqrt(res.extrapolated_variance_m2[mi, mo]) / PM,
-        "noise_ratio_to_ideal": res.noise_ratio_to_ideal[mi, mo],
+        "noise_ratio_to_ideal": res.noise_ratio_to_ideal_by_mag[mi, mo],
         "delay_frames": res.delay_frames, "series": res.name,
     })
     return pd.DataFrame(cols)
@@ -224,5 +234,6 @@ def read_residuals_csv(path) -> ModalResiduals:
         gain_margin=grid("gain_margin"), phase_margin_deg=grid("phase_margin_deg"),
         noise_psd_m2_per_hz=grid("noise_psd_m2_per_hz"),
         extrapolated_variance_m2=(grid("extrapolated_sigma_pm") * PM) ** 2,
-        noise_ratio_to_ideal=grid("noise_ratio_to_ideal"),
+        noise_ratio_to_ideal=grid("noise_ratio_to_ideal")[0],
+        noise_ratio_to_ideal_by_mag=grid("noise_ratio_to_ideal"),
         delay_frames=float(df["delay_frames"].iloc[0]), name=str(df["series"].iloc[0]))
