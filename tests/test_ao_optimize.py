@@ -231,7 +231,8 @@ def test_cli_writes_residuals_and_figures(tmp_path):
     assert rc == 0
     res = read_residuals_csv(out / "residuals.csv")
     assert res.magnitudes.tolist() == [-4, 0, 4, 8] and res.n_modes == 4
-    for name in ("transfer_functions.png", "residuals_vs_magnitude.png", "psd_before_after.png"):
+    for name in ("transfer_functions.png", "residuals_vs_magnitude.png", "psd_before_after.png",
+                 "wfs_sensitivity.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     import pandas as pd
     rp = pd.read_csv(out / "residual_psd.csv", comment="#")

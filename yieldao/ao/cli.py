@@ -9,7 +9,8 @@ import numpy as np
 from ..defaults import CONTROLLED_MODES
 from ..errors import InputError
 from .model import ideal_wfs, modal_residuals, parse_magnitudes, zernike_wfs
-from .plots import plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions
+from .plots import (plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions,
+                    plot_zonal_sensitivity)
 from .products import best_per_magnitude, write_residuals_csv
 
 COMMAND = "ao"
@@ -155,6 +156,7 @@ def run(args, config) -> int:
     plot_residuals_vs_magnitude(out / "residuals_vs_magnitude.png", [res], references=refs)
     plot_psd_before_after(out / "psd_before_after.png", psd, res, args.plot_mag, loop=loop)
     _write_residual_psd(out / "residual_psd.csv", psd, res, args.plot_mag, loop)
+    plot_zonal_sensitivity(out / "wfs_sensitivity.png", telescope=config.telescope, wfs=config.wfs)
     tot = np.sqrt(res.total_residual_variance_m2()) * 1e12
     print(f"{psd.name}: {psd.n_modes} modes, open-loop {np.sqrt(res.total_open_loop_variance_m2()) * 1e12:.2f} pm; "
           f"{args.controller}, rates {rates} Hz, {npixs} px, WFS {args.wfs}")
@@ -168,5 +170,5 @@ def run(args, config) -> int:
         extra = "".join(f", {k} {v[i]:.3f}" for k, v in ref_tot.items())
         print(f"  V = {m:5.1f}: residual {t:8.3f} pm RMS at {r:g} Hz{extra}")
     print(f"wrote {out}/residuals.csv, residual_psd.csv, transfer_functions.png, "
-          "residuals_vs_magnitude.png, psd_before_after.png")
+          "residuals_vs_magnitude.png, psd_before_after.png, wfs_sensitivity.png")
     return 0

@@ -7,7 +7,8 @@ from .._io import atomic_path
 from ..defaults import LoopParams
 from .transfer import integrator_coefficients, loop_transfer_functions
 
-__all__ = ["plot_transfer_functions", "plot_residuals_vs_magnitude", "plot_psd_before_after"]
+__all__ = ["plot_transfer_functions", "plot_residuals_vs_magnitude", "plot_psd_before_after",
+           "plot_zonal_sensitivity"]
 
 PM = 1e-12
 
@@ -85,5 +86,25 @@ def plot_psd_before_after(path, psd, result, magnitude: float, n_modes: int = 3,
         ax.set(xlabel="temporal frequency [Hz]", ylabel="one-sided PSD [m$^2$/Hz]",
                title=f"mode {k + 1}, V = {result.magnitudes[i]:g}, "
                      f"{result.rate_hz[i]:g} Hz {result.controller}")
+        ax.legend(fontsize=8)
+    _save(plt, fig, path)
+
+
+def plot_zonal_sensitivity(path, pixels=(2, 10, 64), magnitudes=(-4.0, 0.0, 5.0, 10.0),
+                           telescope=None, wfs=None):
+    """Exposure time vs per-pixel zonal ZWFS sensitivity (as paper Fig. 12, app.
+    ``sec:WFSphotonnoise``): sigma = lambda / (2 pi sqrt(I_pix)), beta = sqrt(2) convention."""
+    from ..defaults import TelescopeParams, WFSParams
+    from .wfs import zonal_pixel_sensitivity_m
+    telescope = telescope or TelescopeParams()
+    wfs = wfs or WFSParams()
+    t = np.geomspace(1e-4, 1e4, 200)
+    plt, (fig, axes) = _figure(1, len(pixels), figsize=(4.5 * len(pixels), 3.8), squeeze=False)
+    for ax, n in zip(axes[0], pixels):
+        for m in magnitudes:
+            ax.loglog(zonal_pixel_sensitivity_m(m, n, t, telescope, wfs) / PM, t, label=f"V = {m:g}")
+        ax.axvline(1.0, color="k", lw=0.5)
+        ax.set(xlabel="per-pixel sensitivity [pm]", ylabel="exposure time [s]",
+               title=f"{n} pixels across the pupil")
         ax.legend(fontsize=8)
     _save(plt, fig, path)
