@@ -389,7 +389,7 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     theta_int[..., 0] = g
     theta_int[..., p + 1] = 1.0
     split = lambda th: (th[..., :p + 1], th[..., p + 1:])  # noqa: E731
-    bad = ~_acceptable(grid.period_s, *split(theta_int.reshape(-1, k)), loop).reshape(g.shape)
+    bad = ~_acceptable(grid.period_s, *split(theta_int.reshape(-1, k)), loop).reshape(n_mag, n_modes)
     theta_int[bad] = 0.0               # an unacceptable integrator start -> open loop start
     theta_int[bad, p + 1] = 1.0
 
