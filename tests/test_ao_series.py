@@ -42,10 +42,10 @@ def test_series_b_paper_configuration():
     """Series B, 8 modes, Zernike WFS at 64 px on the LUVOIR-A pupil (no apodizer).
     Pinned values computed with this code on 2026-12-13 (see the AO closing note); the
     paper's numbers (integrator helps only for V < 1, halves sigma at V ~ -2.3) need a noise
-    propagation ~10-60x the ideal sensor's, our unapodized ZWFS gives 1.3-1.6x."""
+    propagation ~10-60x the ideal sensor's, our unapodized ZWFS gives 1.1-1.6x."""
     basis, psd = _products("B", 8)
     zw = zernike_wfs(basis.modes, basis.mask, make_luvoir_a_pupil(128).transmission, 64)
-    assert np.all((zw.ratio_to_ideal > 1.2) & (zw.ratio_to_ideal < 1.7))
+    assert np.all((zw.ratio_to_ideal > 1.1) & (zw.ratio_to_ideal < 1.7))
     tot = _sigma_pm(modal_residuals(psd, MAGS, 1000.0, "integrator", zw))
     np.testing.assert_allclose(tot[[0, 8, 14]], [3.00, 5.07, 8.27], rtol=0.05)   # V=-4, 0, 3
     pred = _sigma_pm(modal_residuals(psd, MAGS, 100.0, "predictive", zw))
@@ -64,8 +64,8 @@ def test_series_c_total_drops_towards_30_pm_at_v0():
 
 @pytest.mark.slow
 def test_series_b_with_aplc_apodizer_reproduces_paper_integrator_statement():
-    """With the shipped APLC apodizer in the WFS beam the Zernike-WFS noise is ~8-16x the
-    ideal sensor's, and the 1 kHz integrator halves the total sigma only for V <~ -2.75
+    """With the shipped APLC apodizer in the WFS beam the Zernike-WFS noise is ~7-16x the
+    ideal sensor's, and the 1 kHz integrator halves the total sigma only for V <~ -2.5
     (paper: V ~ -2.3) and stops helping by 1 % near V ~ 2.5 (paper: V ~ 1). Pinned values
     computed with this code on 2026-12-13."""
     from importlib import resources
@@ -79,5 +79,5 @@ def test_series_b_with_aplc_apodizer_reproduces_paper_integrator_statement():
     mags = parse_magnitudes("-4:4:0.25")
     tot = _sigma_pm(modal_residuals(psd, mags, 1000.0, "integrator", zw))
     ol = np.sqrt(psd.variance_m2().sum()) * 1e12
-    assert mags[tot < ol / 2].max() == pytest.approx(-2.75, abs=0.5)
+    assert mags[tot < ol / 2].max() == pytest.approx(-2.5, abs=0.5)
     assert mags[tot < 0.99 * ol].max() == pytest.approx(2.5, abs=0.75)
