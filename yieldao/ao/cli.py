@@ -8,7 +8,8 @@ import numpy as np
 from ..defaults import CONTROLLED_MODES
 from ..errors import InputError
 from .model import ideal_wfs, modal_residuals, parse_magnitudes, zernike_wfs
-from .plots import plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions
+from .plots import (plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions,
+                    plot_zonal_sensitivity)
 from .products import best_per_magnitude, write_residuals_csv
 
 COMMAND = "ao"
@@ -40,8 +41,9 @@ def add_arguments(p):
                         "(default wfs.pixels_across_pupil)")
     p.add_argument("--wfs", choices=("ideal", "zernike"), default="ideal",
                    help="WFS noise model: ideal sensor (beta) or linear Zernike WFS of the modes")
-    p.add_argument("--apodizer", default=None, metavar="APOD.npy",
-                   help="(N, N) apodizer amplitude in the WFS beam (.npy or .fits)")
+    p.add_argument("--apodizer", default=None, metavar="APOD.fits",
+                   help="(N, N) apodizer amplitude in the WFS beam (.npy or .fits, same "
+                        "sampling as the modes); 'default' = the shipped APLC design")
     p.add_argument("--mags", default=None, help="magnitudes 'start:stop:step' or list "
                    "(default loop.magnitude_min:max:step = -4:11:0.5)")
     p.add_argument("--plot-mag", type=float, default=3.0,
@@ -52,6 +54,9 @@ def add_arguments(p):
 
 
 def _load_array(path):
+    if path == "default":       # the coronagraph stage's shipped APLC design (package data)
+        from importlib import resources
+        path = resources.files("yieldao") / "data" / "aplc_apodizer_default.fits"
     path = Path(path)
     if not path.is_file():
         raise InputError(f"apodizer file {str(path)!r} does not exist")
@@ -147,12 +152,13 @@ def run(args, config) -> int:
     plot_residuals_vs_magnitude(out / "residuals_vs_magnitude.png", [res], references=refs)
     plot_psd_before_after(out / "psd_before_after.png", psd, res, args.plot_mag, loop=loop)
     _write_residual_psd(out / "residual_psd.csv", psd, res, args.plot_mag, loop)
+    plot_zonal_sensitivity(out / "wfs_sensitivity.png", telescope=config.telescope, wfs=config.wfs)
     tot = np.sqrt(res.total_residual_variance_m2()) * 1e12
     print(f"{psd.name}: {psd.n_modes} modes, open-loop {np.sqrt(res.total_open_loop_variance_m2()) * 1e12:.2f} pm; "
           f"{args.controller}, rates {rates} Hz, {npixs} px, WFS {args.wfs}")
     if args.wfs == "zernike":
         for n_pix in np.unique(res.n_pix):
-            row = res.noise_ratio_to_ideal[np.flatnonzero(res.n_pix == n_pix)[0]]
+            row = res.noise_ratio_to_ideal_by_mag[np.flatnonzero(res.n_pix == n_pix)[0]]
             print(f"noise ratio to ideal sensor per mode ({n_pix} px): "
                   + " ".join(f"{v:.2f}" for v in row))
     ref_tot = {k: np.sqrt(v.total_residual_variance_m2()) * 1e12 for k, v in refs.items()}
@@ -160,5 +166,5 @@ def run(args, config) -> int:
         extra = "".join(f", {k} {v[i]:.3f}" for k, v in ref_tot.items())
         print(f"  V = {m:5.1f}: residual {t:8.3f} pm RMS at {r:g} Hz{extra}")
     print(f"wrote {out}/residuals.csv, residual_psd.csv, transfer_functions.png, "
-          "residuals_vs_magnitude.png, psd_before_after.png")
+          "residuals_vs_magnitude.png, psd_before_after.png, wfs_sensitivity.png")
     return 0
