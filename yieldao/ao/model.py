@@ -73,6 +73,18 @@ def parse_magnitudes(text: str) -> np.ndarray:
                          "start) or a comma-separated list") from None
 
 
+
+def _product(name, psd, mags, rate_hz, noise_model, loop, grid, noise, a, b, var, rep):
+    """The :class:`ModalResiduals` of one optimisation or evaluation."""
+    return ModalResiduals(
+        controller=name, magnitudes=mags, rate_hz=rate_hz, n_pix=noise_model.n_pix,
+        open_loop_variance_m2=psd.variance_m2(), residual_variance_m2=var, a=a, b=b,
+        gain_margin=rep.gain_margin, phase_margin_deg=rep.phase_margin_deg,
+        noise_psd_m2_per_hz=noise,
+        extrapolated_variance_m2=np.broadcast_to(grid.extrapolated_variance_m2, var.shape),
+        noise_ratio_to_ideal=noise_model.ratio_to_ideal, delay_frames=loop.pure_delay_frames,
+        name=psd.name)
+
 def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str = "integrator",
                     noise_model: WFSNoiseModel | None = None, loop: LoopParams = LoopParams(),
                     telescope: TelescopeParams = TelescopeParams(), wfs: WFSParams = WFSParams(),
@@ -127,14 +139,8 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
                            loop.min_phase_margin_deg)
     if not np.all(rep.acceptable):   # optimisers only return acceptable controllers
         raise RuntimeError("internal error: optimiser returned a controller below the margins")
-    return ModalResiduals(
-        controller=controller, magnitudes=mags, rate_hz=rate_hz, n_pix=noise_model.n_pix,
-        open_loop_variance_m2=psd.variance_m2(), residual_variance_m2=var, a=a, b=b,
-        gain_margin=rep.gain_margin, phase_margin_deg=rep.phase_margin_deg,
-        noise_psd_m2_per_hz=noise,
-        extrapolated_variance_m2=np.broadcast_to(grid.extrapolated_variance_m2, var.shape),
-        noise_ratio_to_ideal=noise_model.ratio_to_ideal, delay_frames=loop.pure_delay_frames,
-        name=psd.name)
+    return _product(controller, psd, mags, rate_hz, noise_model, loop, grid, noise, a, b,
+                    var, rep)
 
 
 def controller_residuals(psd: ModalPSD, magnitudes, rate_hz: float, a, b,
@@ -172,14 +178,8 @@ def controller_residuals(psd: ModalPSD, magnitudes, rate_hz: float, a, b,
     noise = _wfs.modal_noise_psd(mags, T, noise_model.propagation_rad2,
                                  noise_model.n_pupil_pixels, telescope, wfs)
     var = residual_variance(grid, noise, a, b, loop.pure_delay_frames)
-    return ModalResiduals(
-        controller=name, magnitudes=mags, rate_hz=rate_hz, n_pix=noise_model.n_pix,
-        open_loop_variance_m2=psd.variance_m2(), residual_variance_m2=var, a=a, b=b,
-        gain_margin=rep.gain_margin, phase_margin_deg=rep.phase_margin_deg,
-        noise_psd_m2_per_hz=noise,
-        extrapolated_variance_m2=np.broadcast_to(grid.extrapolated_variance_m2, var.shape),
-        noise_ratio_to_ideal=noise_model.ratio_to_ideal, delay_frames=loop.pure_delay_frames,
-        name=psd.name)
+    return _product(name, psd, mags, rate_hz, noise_model, loop, grid, noise, a, b, var,
+                    rep)
 
 
 def best_rate_residuals(psd: ModalPSD, magnitudes, rates_hz=None, controller="integrator",

@@ -1,11 +1,9 @@
 """Figures of the contrast stage: the paper's Figures 10, 12 and 13."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from .._io import atomic_path
+from .._plotting import pyplot, save_figure
 
 __all__ = ["plot_contrast_vs_magnitude", "plot_npix_sweep", "plot_residual_sigma"]
 
@@ -13,17 +11,17 @@ _SERIES_COLOURS = {"A": "tab:purple", "B": "tab:pink", "C": "tab:orange", "rando
 _STYLES = {"open": ":", "integrator": "-", "predictive": "--", "lqg": "-."}
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+def _finish(plt, fig, ax, path, title, ylabel, ncol=1):
+    ax.set_xlabel("guide-star V magnitude")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=ncol)
+    save_figure(fig, path)
+    plt.close(fig)
 
 
-def _save(fig, path):
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+_DH_LABEL = "mean normalised intensity in the dark hole"
 
 
 def plot_contrast_vs_magnitude(items, path, title="Dark-hole mean contrast vs guide star"):
@@ -32,7 +30,7 @@ def plot_contrast_vs_magnitude(items, path, title="Dark-hole mean contrast vs gu
     ``items``: iterable of (series, controller, ContrastMap); integrator solid, predictive
     dashed, open loop dotted; colour by series. The static floor |E0|^2 is drawn in grey.
     """
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     static = None
     for series, controller, cmap in items:
@@ -41,13 +39,7 @@ def plot_contrast_vs_magnitude(items, path, title="Dark-hole mean contrast vs gu
         static = cmap.static_dark_hole_mean
     if static is not None:
         ax.axhline(static, color="0.5", lw=0.8, label="static |E0|$^2$")
-    ax.set_xlabel("guide-star V magnitude")
-    ax.set_ylabel("mean normalised intensity in the dark hole")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    _save(fig, path)
-    plt.close(fig)
+    _finish(plt, fig, ax, path, title, _DH_LABEL)
 
 
 def plot_npix_sweep(items, path, title="Series C, predictive: WFS sampling and loop rate"):
@@ -55,7 +47,7 @@ def plot_npix_sweep(items, path, title="Series C, predictive: WFS sampling and l
 
     ``items``: iterable of (n_pix, rate_hz, ContrastMap).
     """
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     items = list(items)
     npixs = sorted({n for n, _, _ in items})
@@ -64,27 +56,15 @@ def plot_npix_sweep(items, path, title="Series C, predictive: WFS sampling and l
         colour = "tab:red" if rate < 500 else "tab:blue"
         ax.semilogy(cmap.magnitudes, cmap.dark_hole_mean, color=colour, lw=widths[n_pix],
                     label=f"{n_pix} px, {rate:g} Hz")
-    ax.set_xlabel("guide-star V magnitude")
-    ax.set_ylabel("mean normalised intensity in the dark hole")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
-    _save(fig, path)
-    plt.close(fig)
+    _finish(plt, fig, ax, path, title, _DH_LABEL, ncol=2)
 
 
 def plot_residual_sigma(items, path, title="Random segment pistons: residual vs magnitude"):
     """Fig. 13: total residual RMS [pm] vs magnitude; ``items`` (label, ContrastMap)."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for label, cmap in items:
         sigma = np.asarray(cmap.metadata["residual_total_rms_pm"])
         ax.semilogy(cmap.magnitudes, sigma, label=label)
         ax.axhline(cmap.metadata["total_open_loop_rms_pm"], color="0.5", lw=0.8, ls=":")
-    ax.set_xlabel("guide-star V magnitude")
-    ax.set_ylabel("residual wavefront RMS [pm]")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    _save(fig, path)
-    plt.close(fig)
+    _finish(plt, fig, ax, path, title, "residual wavefront RMS [pm]")

@@ -1,27 +1,17 @@
 """Figures of the wavefront stage: the paper's Figures 1-2 (modes, PSDs) and 9-10."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from .._io import atomic_path
+from .._plotting import pyplot, save_figure
 from .products import ModalBasis, ModalPSD
 
 __all__ = ["plot_modes", "plot_psds"]
 
 
-def _save(fig, path):
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight", format=path.suffix.lstrip(".") or "png")
-
-
 def plot_modes(basis: ModalBasis, path, n_modes: int = 10):
     """First ``n_modes`` spatial modes, each labelled with its % of the total variance."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     n = min(n_modes, basis.n_modes)
     cols = 5
     rows = int(np.ceil(n / cols))
@@ -37,15 +27,13 @@ def plot_modes(basis: ModalBasis, path, n_modes: int = 10):
                 va="top", fontsize=9)
         ax.set_title(f"mode {i + 1}", fontsize=9)
     fig.suptitle(f"PCA modes of series {basis.name}")
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
 def plot_psds(psd: ModalPSD, path, n_modes: int = 10):
     """One-sided PSDs [pm^2/Hz] of the first modes on log-log axes."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     f = psd.freq_hz[1:]
     for i in range(min(n_modes, psd.n_modes)):
@@ -55,5 +43,5 @@ def plot_psds(psd: ModalPSD, path, n_modes: int = 10):
     ax.set_title(f"Modal PSDs, series {psd.name}")
     ax.legend(fontsize=7, ncol=2)
     ax.grid(True, which="both", alpha=0.3)
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .._io import atomic_path
+from .._plotting import save_figure
 
 __all__ = ["plot_relative_yield", "plot_targets"]
 
@@ -36,9 +36,7 @@ def plot_relative_yield(summary, path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
+    path = save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
 
@@ -70,8 +68,6 @@ def plot_targets(allocations, path, scenarios=("stable", "ngs")) -> Path:
         ax.invert_yaxis()
         fig.colorbar(sc, ax=ax, label="total time [days]")
     fig.tight_layout()
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
+    path = save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
