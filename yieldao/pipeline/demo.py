@@ -27,7 +27,8 @@ from .._io import NpzCache, atomic_path, content_key
 from ..defaults import CONTROLLED_MODES, PM, Config
 from ..errors import InputError
 
-__all__ = ["DemoSettings", "run_demo"]
+__all__ = ["DemoSettings", "run_demo", "wavefront_stage", "ao_stage", "contrast_stage",
+           "yield_stage", "contrast_scenarios", "run_yields_cached"]
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ def _csv(df: pd.DataFrame, path: Path):
 
 
 # ----------------------------------------------------------------------------- stage 1
-def _stage_wavefront(out: Path, cfg: Config, s: DemoSettings, cache: str):
+def wavefront_stage(out: Path, cfg: Config, s: DemoSettings, cache: str):
     from ..wavefront import band_variance_fraction, modes_table, series_modes
     from ..wavefront.plots import plot_modes, plot_psds
     products, tables, numbers = {}, [], {}
@@ -108,7 +109,7 @@ def _crossing(mags, values, reference, factor):
     return float(mags[ok.max()]) if ok.size else None
 
 
-def _stage_ao(out: Path, cfg: Config, s: DemoSettings, products, mags):
+def ao_stage(out: Path, cfg: Config, s: DemoSettings, products, mags):
     from ..ao.model import modal_residuals, zernike_wfs
     from ..ao.plots import (plot_psd_before_after, plot_residuals_vs_magnitude,
                             plot_transfer_functions)
@@ -148,7 +149,7 @@ def _stage_ao(out: Path, cfg: Config, s: DemoSettings, products, mags):
 
 
 # ----------------------------------------------------------------------------- stage 3
-def _contrast_scenarios(mags, s: DemoSettings):
+def contrast_scenarios(mags, s: DemoSettings):
     from ..contrast.pipeline import ContrastScenario
     base = [ContrastScenario(series, ctrl, (100.0, 1000.0), 64, mags, seed=s.seed)
             for series in ("A", "B", "C") for ctrl in ("open", "integrator", "predictive")]
@@ -159,11 +160,11 @@ def _contrast_scenarios(mags, s: DemoSettings):
     return base, fig12, fig13
 
 
-def _stage_contrast(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
+def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
     from ..contrast.outputs import write_contrast_outputs
     from ..contrast.pipeline import SweepTask, map_from_arrays, scenario_sweep_compute
     from ..contrast.sweep import run_sweep
-    base, fig12, fig13 = _contrast_scenarios(mags, s)
+    base, fig12, fig13 = contrast_scenarios(mags, s)
     everything = list(dict.fromkeys(base + fig12 + fig13))
     tasks = [SweepTask(sc, cfg, cache) for sc in everything]
     done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios",
@@ -218,7 +219,7 @@ def _yield_grid(cmap, step):
     return cmap.magnitudes[keep]
 
 
-def _run_yields(cmap, no_ao, params, floors, mags, scenarios, cache: str):
+def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     """Summary and allocation tables, cached as CSV by the content of every input."""
     from ..contrast.pipeline import map_to_arrays
     from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary_table
@@ -244,14 +245,14 @@ def _run_yields(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     return summ, alloc
 
 
-def _stage_yields(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
+def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
     from ..yields.plots import plot_relative_yield, plot_targets
     params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star)
     floors = tuple(cfg.yields.noise_floor_fractions)
     c_pred = by["C", "predictive", (100.0, 1000.0), 64]
     c_open = by["C", "open", (100.0, 1000.0), 64]
     grid = _yield_grid(c_pred, s.yield_magnitude_step)
-    summ, alloc = _run_yields(c_pred, c_open, params, floors, grid,
+    summ, alloc = run_yields_cached(c_pred, c_open, params, floors, grid,
                               ("stable", "lgs", "no-ao", "ngs-weighted", "ngs"), cache)
     ydir = out / "yields"
     ydir.mkdir(exist_ok=True)
@@ -294,7 +295,7 @@ def _stage_yields(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
         for series in ("A", "B", "C"):
             pred = by[series, "predictive", (100.0, 1000.0), 64]
             open_ = by[series, "open", (100.0, 1000.0), 64]
-            sm, _ = _run_yields(pred, open_, params, floors, np.array([-4.0, 0.0, 5.0, 10.0]),
+            sm, _ = run_yields_cached(pred, open_, params, floors, np.array([-4.0, 0.0, 5.0, 10.0]),
                                 ("stable", "lgs", "no-ao", "ngs"), cache)
             for f in floors:
                 sel = sm[sm.floor_fraction == f]
@@ -343,14 +344,14 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
     t_start = time.perf_counter()
     stages = _Stages(progress)
     try:
-        products, table1, numbers = _stage_wavefront(out, config, settings, cache)
+        products, table1, numbers = wavefront_stage(out, config, settings, cache)
         stages.done("wavefront")
-        numbers.update(_stage_ao(out, config, settings, products, mags))
+        numbers.update(ao_stage(out, config, settings, products, mags))
         stages.done("ao")
-        maps, by, comparison, more = _stage_contrast(out, config, settings, mags, cache)
+        maps, by, comparison, more = contrast_stage(out, config, settings, mags, cache)
         numbers.update(more)
         stages.done("contrast")
-        summ, more, ycomp = _stage_yields(out, config, settings, by, cache)
+        summ, more, ycomp = yield_stage(out, config, settings, by, cache)
         numbers.update(more)
         stages.done("yields")
     finally:

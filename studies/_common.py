@@ -1,0 +1,34 @@
+"""Shared command line of the study scripts: output folder, cache, paper sizes."""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from yieldao.config import load_config
+from yieldao.contrast.pipeline import default_magnitudes
+from yieldao.pipeline.demo import DemoSettings
+
+
+def setup(description: str, default_out: str):
+    """Parse ``--out --cache --full --config --set`` -> (out, cache, config, settings, mags)."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--out", default=default_out)
+    ap.add_argument("--cache", default=None, help="cache folder (default OUT/cache); point "
+                    "it at a demo's cache to reuse its products")
+    ap.add_argument("--full", action="store_true", help="paper Monte-Carlo sizes")
+    ap.add_argument("--config", default=None)
+    ap.add_argument("--set", dest="overrides", action="append", default=[])
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = args.cache or str(out / "cache")
+    cfg = load_config(args.config, args.overrides)
+    settings = DemoSettings.full() if args.full else DemoSettings()
+    return out, cache, cfg, settings, np.asarray(default_magnitudes(cfg)), args
+
+
+def replace(settings, **kw):
+    return dataclasses.replace(settings, **kw)
