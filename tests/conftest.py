@@ -7,3 +7,25 @@ import pytest
 @pytest.fixture(scope="session")
 def shared_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("yieldao-cache")
+
+
+#: Reduced main job: 1600 frames (4 s) on the 128-pixel pupil, magnitudes -4..10 every 2,
+#: WFS sampling 64 px only for Fig. 12, 300 EECs per star (used by the end-to-end and the
+#: regression tests).
+def reduced_demo_inputs():
+    from yieldao.config import apply_overrides
+    from yieldao.defaults import Config
+    from yieldao.pipeline import DemoSettings
+    cfg = apply_overrides(Config(), ["series.n_frames=1600", "series.n_modes=24",
+                                     "loop.magnitude_max=10", "loop.magnitude_step=2"])
+    settings = DemoSettings(n_planets_per_star=300, yield_magnitude_step=2.0,
+                            npix_sweep=(64,), compare_series_yields=False)
+    return cfg, settings
+
+
+@pytest.fixture(scope="session")
+def reduced_demo(tmp_path_factory):
+    from yieldao.pipeline import run_demo
+    out = tmp_path_factory.mktemp("demo")
+    cfg, settings = reduced_demo_inputs()
+    return out, run_demo(out, cfg, settings, progress=False)

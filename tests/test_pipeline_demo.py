@@ -3,17 +3,9 @@ import json
 
 import pytest
 
+from conftest import reduced_demo_inputs
 from yieldao.cli import main
-from yieldao.config import apply_overrides
-from yieldao.defaults import Config
-from yieldao.pipeline import DemoSettings, run_demo
-
-#: Reduced run: 1600 frames (4 s) on the 128-pixel pupil, magnitudes -4..10 every 2,
-#: WFS sampling 64 px only for Fig. 12, 300 EECs per star.
-REDUCED = apply_overrides(Config(), ["series.n_frames=1600", "series.n_modes=24",
-                                     "loop.magnitude_max=10", "loop.magnitude_step=2"])
-SETTINGS = DemoSettings(n_planets_per_star=300, yield_magnitude_step=2.0, npix_sweep=(64,),
-                        compare_series_yields=False)
+from yieldao.pipeline import run_demo
 
 EXPECTED_FILES = [
     "report.md", "results.json", "table1_modes.csv", "comparison_ABC.csv",
@@ -26,10 +18,8 @@ EXPECTED_FILES = [
 
 
 @pytest.fixture(scope="module")
-def reduced_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("demo")
-    numbers = run_demo(out, REDUCED, SETTINGS, progress=False)
-    return out, numbers
+def reduced_run(reduced_demo):
+    return reduced_demo
 
 
 def test_reduced_demo_writes_every_table_figure_and_the_report(reduced_run):
@@ -52,7 +42,8 @@ def test_reduced_demo_follows_the_papers_pattern(reduced_run):
 
 def test_warm_rerun_reuses_the_cache(reduced_run):
     out, first = reduced_run
-    again = run_demo(out, REDUCED, SETTINGS, progress=False)
+    cfg, settings = reduced_demo_inputs()
+    again = run_demo(out, cfg, settings, progress=False)
     assert again["stable_yield_f0.5"] == first["stable_yield_f0.5"]
     assert again["wall_time_s"] < 0.5 * first["wall_time_s"]
 
