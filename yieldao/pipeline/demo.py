@@ -313,15 +313,20 @@ def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
 
 
 def _catalogue_table(alloc: pd.DataFrame) -> pd.DataFrame:
-    """Targets, time and EECs per distance bin for each scenario and floor (observed stars)."""
+    """Targets observed, time spent and expected EECs per spectral class (first letter of
+    the catalogue's spectral type) and distance bin, for the stable telescope, NGS and an
+    LGS at V = -4, each floor fraction."""
     if alloc.empty:
         return pd.DataFrame()
     bins = [0, 5, 10, 15, 20, 30, 50, np.inf]
     a = alloc.copy()
     a["distance_bin_pc"] = pd.cut(a.distance_pc, bins).astype(str)
+    sp = a["spectral_type"] if "spectral_type" in a else pd.Series("?", index=a.index)
+    a["spectral_class"] = sp.fillna("?").astype(str).str.strip().str[:1].replace("", "?")
     keep = a.scenario.isin(["stable", "ngs"]) | ((a.scenario == "lgs")
                                                 & np.isclose(a.lgs_magnitude, -4))
-    g = a[keep].groupby(["scenario", "floor_fraction", "distance_bin_pc"], observed=True)
+    g = a[keep].groupby(["scenario", "floor_fraction", "spectral_class", "distance_bin_pc"],
+                        observed=True)
     return g.agg(targets=("star", "count"), time_days=("total_time_s", lambda t: t.sum() / 86400),
                  expected_eecs=("expected_eecs", "sum")).reset_index()
 

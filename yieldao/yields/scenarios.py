@@ -248,6 +248,7 @@ def allocation_table(results, catalog: StarCatalog, observed_only: bool = True):
         frames.append(pd.DataFrame({
             "scenario": r.scenario, "floor_fraction": r.floor_fraction,
             "lgs_magnitude": r.lgs_magnitude, "star": catalog.name[sel],
+            "spectral_type": catalog.spectral_type[sel],
             "v_mag": catalog.v_mag[sel], "distance_pc": catalog.distance_pc[sel],
             "visits": np.where(a.observed[sel], a.n_visits, 0),
             "exposure_per_visit_s": a.exposure_per_visit_s[sel],
