@@ -126,11 +126,15 @@ def ao_stage(out: Path, cfg: Config, s: DemoSettings, products, mags):
               seed=s.seed)
     integ = modal_residuals(psd.truncate(n), mags, 1000.0, "integrator", **kw)
     pred = modal_residuals(psd.truncate(n), mags, 100.0, "predictive", **kw)
+    # the Kalman (LQG) controller is the reference curve of Fig. 7 (issue 3, beyond the paper)
+    lqg = modal_residuals(psd.truncate(n), mags, 1000.0, "lqg", **kw)
     write_residuals_csv(integ, out / "fig7_residuals_B_integrator_1kHz.csv")
     write_residuals_csv(pred, out / "fig7_residuals_B_predictive_100Hz.csv")
+    write_residuals_csv(lqg, out / "fig7_residuals_B_lqg_1kHz.csv")
     plot_transfer_functions(out / "fig6_transfer_functions.png", rate_hz=100.0,
                             delay_frames=cfg.loop.pure_delay_frames)
-    plot_residuals_vs_magnitude(out / "fig7_residuals_vs_magnitude_B.png", [integ, pred])
+    plot_residuals_vs_magnitude(out / "fig7_residuals_vs_magnitude_B.png", [integ, pred],
+                                references={"LQG 1 kHz": lqg})
     plot_psd_before_after(out / "fig8_psd_before_after_B_V3.png", psd.truncate(n), pred, 3.0,
                           loop=cfg.loop)
     total_ol = float(np.sqrt(psd.variance_m2().sum()))
@@ -143,6 +147,8 @@ def ao_stage(out: Path, cfg: Config, s: DemoSettings, products, mags):
         "B_predictive_helps_below_V": _crossing(mags, tot_p, total_ol, 0.99),
         "B_integrator_sigma_pm": dict(zip(map(float, mags), (tot_i / PM).tolist())),
         "B_predictive_sigma_pm": dict(zip(map(float, mags), (tot_p / PM).tolist())),
+        "B_lqg_sigma_pm": dict(zip(map(float, mags), (np.sqrt(
+            lqg.total_residual_variance_m2() + rest) / PM).tolist())),
         "B_wfs_noise_ratio_to_ideal": np.asarray(noise.ratio_to_ideal).tolist(),
     }
     return numbers

@@ -72,6 +72,13 @@ def write_report(out: Path, n: dict, table1, comparison, summary, ycomp, config)
         _row("predictive 100 Hz helps for V <", n["B_predictive_helps_below_V"],
              "B_predictive_helps_below_V"),
         "",
+        "Total residual [pm] at V = -4 / 0 / 5: integrator 1 kHz "
+        + " / ".join(_fmt(n["B_integrator_sigma_pm"].get(v)) for v in (-4.0, 0.0, 5.0))
+        + "; predictive 100 Hz "
+        + " / ".join(_fmt(n["B_predictive_sigma_pm"].get(v)) for v in (-4.0, 0.0, 5.0))
+        + "; LQG (Kalman) 1 kHz, the reference of Fig. 7 (beyond the paper) "
+        + " / ".join(_fmt(n["B_lqg_sigma_pm"].get(v)) for v in (-4.0, 0.0, 5.0)) + ".",
+        "",
         "WFS noise propagation diag((G^T G)^-1) over the ideal sensor's, modes 1-8: "
         + ", ".join(f"{v:.1f}" for v in np.ravel(n["B_wfs_noise_ratio_to_ideal"])[:8]) + ".",
         "",
