@@ -83,7 +83,8 @@ class ContrastScenario:
         return f"{self.series}-{self.controller}-{rates}Hz-{self.n_pix}px"
 
 
-def _apodizer(config: Config, n_pixels: int):
+def _apodizer(n_pixels: int):
+    """The shipped default apodizer on the working grid (WFS beam and coronagraph)."""
     from ..coronagraph.apodizer import default_apodizer
     return default_apodizer(n_pixels)
 
@@ -95,7 +96,7 @@ def _sensitivity(scenario: ContrastScenario, basis, config: Config, cache_dir):
     n = basis.modes.shape[-1]
     pupil = make_luvoir_a_pupil(n)
     n_sens = min(scenario.sensitivity_modes(), basis.n_modes)
-    sens = compute_sensitivity(pupil, basis.modes[:n_sens], _apodizer(config, n),
+    sens = compute_sensitivity(pupil, basis.modes[:n_sens], _apodizer(n),
                                config.coronagraph, cache_dir=cache_dir,
                                label=f"APLC {scenario.series}")
     if scenario.sensitivity == "table1":
@@ -119,7 +120,7 @@ def _residual_variances(scenario, basis, psd, pupil, config, magnitudes):
         mask = basis.mask
         trans = np.where(mask, pupil.transmission, 0.0)
         noise = zernike_wfs(basis.modes[:n_ctrl], mask, trans, scenario.n_pix,
-                            apodizer=_apodizer(config, mask.shape[0]), wfs=config.wfs)
+                            apodizer=_apodizer(mask.shape[0]), wfs=config.wfs)
     res = best_rate_residuals(psd.truncate(n_ctrl), magnitudes, scenario.rates_hz,
                               scenario.controller, noise, config.loop,
                               telescope=config.telescope, wfs=config.wfs, seed=scenario.seed)
@@ -171,7 +172,7 @@ def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude:
                             rms_scale=scenario.rms_scale, cache_dir=cache_dir)
     pupil, sens = _sensitivity(scenario, basis, config, cache_dir)
     var = np.asarray(cmap.metadata["variances_m2"])[i[0]]
-    model = make_aplc(pupil.transmission, _apodizer(config, pupil.n_pixels),
+    model = make_aplc(pupil.transmission, _apodizer(pupil.n_pixels),
                       config.coronagraph, diameter_m=pupil.diameter_m)
     return write_yield_input_package(
         out_dir, model, sens.intensity(var), diameter_m=pupil.diameter_m,

@@ -220,9 +220,9 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
 
 # ----------------------------------------------------------------------------- stage 4
 def _yield_grid(cmap, step):
-    keep = np.isclose(np.mod(cmap.magnitudes - cmap.magnitudes[0], step), 0) | \
-        np.isclose(np.mod(cmap.magnitudes - cmap.magnitudes[0], step), step)
-    return cmap.magnitudes[keep]
+    """Map magnitudes on a coarser grid of ``step`` starting at the brightest one."""
+    k = (cmap.magnitudes - cmap.magnitudes[0]) / step
+    return cmap.magnitudes[np.isclose(k, np.round(k))]
 
 
 def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
@@ -362,7 +362,7 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         maps, by, comparison, more = contrast_stage(out, config, settings, mags, cache)
         numbers.update(more)
         stages.done("contrast")
-        summ, more, ycomp = yield_stage(out, config, settings, by, cache)
+        _, more, ycomp = yield_stage(out, config, settings, by, cache)
         numbers.update(more)
         stages.done("yields")
     finally:
@@ -372,5 +372,5 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
     numbers["settings"] = dataclasses.asdict(settings)
     with atomic_path(out / "results.json") as tmp:
         Path(tmp).write_text(json.dumps(numbers, indent=2, default=float))
-    write_report(out, numbers, table1, comparison, summ, ycomp, config)
+    write_report(out, numbers, table1, comparison, ycomp, config)
     return numbers

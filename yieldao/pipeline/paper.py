@@ -20,7 +20,7 @@ PAPER = {
     "noao_rel_f0.1": (0.249, "section 4.3: 75.1 % loss without AO"),
     "noao_rel_f0.5": (0.053, "section 4.3: 94.7 % loss without AO"),
     "lgs_m4_rel": (0.924, "section 4.3: LGS at -4 recovers > 92.4 %"),
-    "lgs_0_rel_min": (0.472, "section 4.3: LGS brighter than 0 recovers >= 47.2 %"),
+    "lgs_0_rel": (0.472, "section 4.3: LGS brighter than 0 recovers >= 47.2 %"),
     "ngs_weighted_f0.5": (0.117, "section 4.3: NGS-weighted, floor 1/2"),
     "ngs_weighted_f0.1": (0.422, "section 4.3: NGS-weighted, floor 1/10"),
 }

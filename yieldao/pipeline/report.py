@@ -21,7 +21,23 @@ def _row(label, ours, key, spec="{:.3g}"):
     return f"| {label} | {_fmt(ours, spec)} | {_fmt(paper, spec)} | {where} |"
 
 
-def write_report(out: Path, n: dict, table1, comparison, summary, ycomp, config) -> Path:
+def _yield_row(label, n, key, spec="{:.3f}", paper=None):
+    """Row of the yield table: ours at floors 1/2 and 1/10, then the paper's from PAPER.
+
+    PAPER holds either one value per floor (``key_f0.5``, ``key_f0.1``) or a single
+    bound (``key``, e.g. the LGS recoveries), formatted with ``paper``.
+    """
+    ours = " | ".join(_fmt(n[f"{key}_f{f}"], spec) for f in ("0.5", "0.1"))
+    if paper is not None and "{" not in paper:
+        ref = paper
+    elif f"{key}_f0.5" in PAPER:
+        ref = ", ".join(_fmt(PAPER[f"{key}_f{f}"][0], spec) for f in ("0.5", "0.1"))
+    else:
+        ref = paper.format(PAPER[key][0])
+    return f"| {label} | {ours} | {ref} |"
+
+
+def write_report(out: Path, n: dict, table1, comparison, ycomp, config) -> Path:
     """Write ``out/report.md`` from the demo's numbers and tables."""
     s = n["settings"]
     lines = [
@@ -118,18 +134,12 @@ def write_report(out: Path, n: dict, table1, comparison, summary, ycomp, config)
         "",
         "| quantity | yieldao (floor 1/2) | yieldao (floor 1/10) | paper (1/2, 1/10) |",
         "|---|---|---|---|",
-        f"| stable telescope [EECs] | {n['stable_yield_f0.5']:.1f} | {n['stable_yield_f0.1']:.1f}"
-        " | 30.1, 34.1 |",
-        f"| relative yield, no AO | {n['noao_rel_f0.5']:.3f} | {n['noao_rel_f0.1']:.3f} | "
-        "0.053, 0.249 |",
-        f"| relative yield, LGS V = -4 | {n['lgs_m4_rel_f0.5']:.3f} | {n['lgs_m4_rel_f0.1']:.3f}"
-        " | > 0.924 |",
-        f"| relative yield, LGS V = 0 | {n['lgs_0_rel_f0.5']:.3f} | {n['lgs_0_rel_f0.1']:.3f} "
-        "| >= 0.472 (V < 0) |",
-        f"| relative yield, NGS weighted | {n['ngs_weighted_f0.5']:.3f} | "
-        f"{n['ngs_weighted_f0.1']:.3f} | 0.117, 0.422 |",
-        f"| relative yield, NGS per star | {n['ngs_f0.5']:.3f} | {n['ngs_f0.1']:.3f} | "
-        "(future work in the paper) |",
+        _yield_row("stable telescope [EECs]", n, "stable_yield", "{:.1f}"),
+        _yield_row("relative yield, no AO", n, "noao_rel"),
+        _yield_row("relative yield, LGS V = -4", n, "lgs_m4_rel", paper=">= {:.3f}"),
+        _yield_row("relative yield, LGS V = 0", n, "lgs_0_rel", paper=">= {:.3f} (V < 0)"),
+        _yield_row("relative yield, NGS weighted", n, "ngs_weighted"),
+        _yield_row("relative yield, NGS per star", n, "ngs", paper="(future work in the paper)"),
         "",
         "Tables: `yields/summary_C_predictive.csv`, `yields/allocations_C_predictive.csv`, "
         "`yields/ngs_weighting_table.csv`, `yields/catalogue_yield_table.csv`.",

@@ -14,6 +14,7 @@ below at +-12.7 deg from vertical, 0.15 m wide (LUVOIR-A aperture file, M. Bolca
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..defaults import TelescopeParams
 from ..errors import check_integer, check_positive
@@ -95,30 +96,28 @@ def make_luvoir_a_pupil(n_pixels: int = 128, *, with_struts: bool = False,
     pitch_px = diameter / n
     sub = (np.arange(n * ss) - (n * ss - 1) / 2.0) * (pitch_px / ss)
     transmission = np.zeros((n, n))
-    votes = np.zeros((centers.shape[0], n, n), dtype=np.float32)
-    # rows processed in blocks keep memory at O(n * ss^2 * block) for large grids
-    block = max(1, 4096 // ss)
+    n_seg = centers.shape[0]
+    counts = np.zeros((n * n, n_seg + 1))
+    # The segments tile the plane as the Voronoi cells of their lattice, so a sub-sample
+    # can only lie in its nearest segment: one nearest-centre lookup, one hexagon test.
+    tree = cKDTree(centers)
+    block = max(1, 4096 // ss)     # rows per block: memory O(n * ss^2 * block)
     for r0 in range(0, n, block):
         r1 = min(n, r0 + block)
-        ys = sub[r0 * ss:r1 * ss]
-        xx, yy = np.meshgrid(sub, ys)
-        lit = np.zeros(xx.shape, dtype=np.int16) - 1
-        for k, (cx, cy) in enumerate(centers):
-            if abs(cy - ys.mean()) > (np.ptp(ys) / 2 + pitch_px + params.segment_flat_to_flat_m):
-                continue
-            inside = _inside_hexagon(xx - cx, yy - cy, params.segment_flat_to_flat_m)
-            lit[inside] = k
+        xx, yy = np.meshgrid(sub, sub[r0 * ss:r1 * ss])
+        _, near = tree.query(np.column_stack([xx.ravel(), yy.ravel()]))
+        near = near.reshape(xx.shape)
+        inside = _inside_hexagon(xx - centers[near, 0], yy - centers[near, 1],
+                                 params.segment_flat_to_flat_m)
         if with_struts:
-            lit[_strut_blocked(xx, yy, strut_width_m)] = -1
-        on = lit >= 0
-        lit_px = on.reshape(r1 - r0, ss, n, ss).mean(axis=(1, 3))
-        transmission[r0:r1] = lit_px
-        seg = np.where(on, lit, centers.shape[0])
-        counts = np.zeros((centers.shape[0] + 1, r1 - r0, n), dtype=np.float32)
-        rows = np.repeat(np.arange(r1 - r0), ss)[:, None].repeat(n * ss, axis=1)
-        cols = np.repeat(np.arange(n), ss)[None, :].repeat((r1 - r0) * ss, axis=0)
-        np.add.at(counts, (seg, rows, cols), 1.0)
-        votes[:, r0:r1] = counts[:-1]
+            inside &= ~_strut_blocked(xx, yy, strut_width_m)
+        lit = np.where(inside, near, n_seg)                    # n_seg = dark sub-sample
+        transmission[r0:r1] = inside.reshape(r1 - r0, ss, n, ss).mean(axis=(1, 3))
+        pixel = (np.arange(r0, r1)[:, None, None, None] * n
+                 + np.arange(n)[None, None, :, None])          # pixel of each sub-sample
+        pixel = np.broadcast_to(pixel, (r1 - r0, ss, n, ss)).ravel()
+        np.add.at(counts, (pixel, lit.reshape(r1 - r0, ss, n, ss).ravel()), 1.0)
+    votes = counts[:, :n_seg].T.reshape(n_seg, n, n)
     index = np.where(transmission > 0, votes.argmax(axis=0), -1).astype(np.int16)
     circum = params.segment_flat_to_flat_m / np.sqrt(3.0)
     return Pupil(transmission=transmission, segment_index=index, segment_centers_m=centers,
