@@ -15,9 +15,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from yieldao.contrast.pipeline import (ContrastScenario, SweepTask, default_magnitudes,
-                                       scenario_sweep_compute)
-from yieldao.contrast.sweep import run_sweep
+from yieldao.pipeline.scenario import ContrastScenario, SweepTask, scenario_sweep_compute
+from yieldao.pipeline.sweep import run_sweep
 from yieldao.defaults import Config
 
 
@@ -30,7 +29,7 @@ def main():
     args = ap.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="yieldao-bench-"))
     cfg = Config()
-    mags = default_magnitudes(cfg)
+    mags = tuple(cfg.loop.magnitude_grid())
     scenarios = [ContrastScenario(s, c, (100.0, 1000.0), n, mags)
                  for s in args.series.split(",") for c in ("integrator", "predictive")
                  for n in cfg.wfs.pixels_sweep]

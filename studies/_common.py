@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from yieldao.config import load_config
-from yieldao.contrast.pipeline import default_magnitudes
 from yieldao.pipeline.demo import DemoSettings
 
 
@@ -27,7 +26,7 @@ def setup(description: str, default_out: str):
     cache = args.cache or str(out / "cache")
     cfg = load_config(args.config, args.overrides)
     settings = DemoSettings.full() if args.full else DemoSettings()
-    return out, cache, cfg, settings, np.asarray(default_magnitudes(cfg)), args
+    return out, cache, cfg, settings, cfg.loop.magnitude_grid(), args
 
 
 def replace(settings, **kw):

@@ -16,7 +16,7 @@ import pandas as pd
 
 from _common import setup
 from yieldao._plotting import pyplot, save_figure
-from yieldao.contrast.pipeline import ContrastScenario, compute_contrast
+from yieldao.pipeline.scenario import ContrastScenario, compute_contrast
 from yieldao.pipeline.demo import run_yields_cached
 
 out, cache, cfg, s, mags, args = setup(__doc__.splitlines()[0], "studies-out/stability")

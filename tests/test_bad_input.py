@@ -159,7 +159,7 @@ def test_any_list_text_gives_numbers_or_a_named_error(text):
 
 
 def test_edited_cache_file_is_recomputed(tmp_path):
-    from yieldao.contrast.sweep import run_sweep
+    from yieldao.pipeline.sweep import run_sweep
     calls = []
 
     def compute(x):
@@ -321,8 +321,8 @@ def test_read_only_output_folder_is_refused_first(tmp_path, capsys, monkeypatch)
 
 def test_ctrl_c_says_where_the_sweep_stopped_and_a_rerun_resumes(cubes, tmp_path, capsys,
                                                                  monkeypatch):
-    import yieldao.contrast.cli as ccli
-    from yieldao.contrast.pipeline import scenario_sweep_compute
+    import yieldao.pipeline.contrast_cli as ccli
+    from yieldao.pipeline.scenario import scenario_sweep_compute
     calls = []
 
     def interrupted(task):

@@ -26,7 +26,7 @@ STAGE_MODULES = (
     "yieldao.wavefront.cli",
     "yieldao.ao.cli",
     "yieldao.coronagraph.cli",
-    "yieldao.contrast.cli",
+    "yieldao.pipeline.contrast_cli",
     "yieldao.yields.cli",
     "yieldao.pipeline.cli",
     "yieldao.pipeline.validate_cli",

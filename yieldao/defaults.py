@@ -19,6 +19,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from .errors import InputError
+
 # --------------------------------------------------------------------------- constants
 SPEED_OF_LIGHT_M_S = 299_792_458.0
 PLANCK_J_S = 6.626_070_15e-34
@@ -134,6 +138,18 @@ class LoopParams:
     #: Relative width of the logarithmic frequency bins used by the AO optimisers (our
     #: choice, see yieldao.ao.optimize.evaluation_grid; 0 = full PSD grid).
     frequency_resolution: float = 0.01
+
+    def magnitude_grid(self) -> np.ndarray:
+        """Guide-star V magnitudes ``magnitude_min, +step, ..., magnitude_max`` (end
+        inclusive): the one grid every stage and the demo evaluate on."""
+        if not self.magnitude_step > 0 or self.magnitude_max < self.magnitude_min:
+            raise InputError(
+                f"loop.magnitude_step = {self.magnitude_step!r} must be > 0 and "
+                f"loop.magnitude_max = {self.magnitude_max!r} >= loop.magnitude_min = "
+                f"{self.magnitude_min!r}")
+        n = int(np.floor((self.magnitude_max - self.magnitude_min) / self.magnitude_step
+                         + 1e-9)) + 1
+        return self.magnitude_min + self.magnitude_step * np.arange(n)
 
 
 @dataclass(frozen=True)

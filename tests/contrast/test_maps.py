@@ -10,10 +10,10 @@ from yieldao.cli import main
 from yieldao.config import apply_overrides
 from yieldao.contrast.fits_io import from_fits, to_fits
 from yieldao.contrast.maps import contrast_map, modal_variances, open_loop_map
-from yieldao.contrast.pipeline import (ContrastScenario, SweepTask, compute_contrast,
-                                       map_from_arrays, map_to_arrays,
+from yieldao.contrast.products import map_from_arrays, map_to_arrays
+from yieldao.pipeline.scenario import (ContrastScenario, SweepTask, compute_contrast,
                                        scenario_sweep_compute)
-from yieldao.contrast.sweep import run_sweep
+from yieldao.pipeline.sweep import run_sweep
 from yieldao.coronagraph.products import ContrastSensitivity
 from yieldao.defaults import Config
 
@@ -174,7 +174,7 @@ def test_bad_scenarios_are_refused():
 def test_yield_input_package_export(small_maps, tmp_path, shared_cache):
     from astropy.io import fits
 
-    from yieldao.contrast.pipeline import write_scenario_yip
+    from yieldao.pipeline.scenario import write_scenario_yip
     sc = ContrastScenario("C", "predictive", n_pix=16, magnitudes=MAGS)
     cmap = small_maps["C", "predictive"]
     with pytest.raises(InputError, match="grid"):

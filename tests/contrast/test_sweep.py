@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from yieldao import InputError
-from yieldao.contrast.sweep import run_sweep
+from yieldao.pipeline.sweep import run_sweep
 
 
 @dataclass(frozen=True)

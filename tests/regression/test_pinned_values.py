@@ -12,7 +12,7 @@ import pytest
 
 from yieldao.ao.model import ideal_wfs, modal_residuals
 from yieldao.config import apply_overrides
-from yieldao.contrast.pipeline import ContrastScenario, compute_contrast
+from yieldao.pipeline.scenario import ContrastScenario, compute_contrast
 from yieldao.defaults import Config
 from yieldao.wavefront import (band_variance_fraction, generate_series, modal_psd,
                                modes_table, pca_decompose)

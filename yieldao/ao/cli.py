@@ -7,7 +7,7 @@ import numpy as np
 
 from ..defaults import CONTROLLED_MODES
 from ..errors import InputError
-from .model import ideal_wfs, modal_residuals, parse_magnitudes, zernike_wfs
+from .model import modal_residuals, parse_magnitudes
 from .plots import (plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions,
                     plot_zonal_sensitivity)
 from .products import best_per_magnitude, write_residuals_csv
@@ -58,11 +58,7 @@ def add_arguments(p):
 
 
 def _load_array(path):
-    if path == "default":       # the coronagraph stage's shipped APLC design (package data)
-        from importlib import resources
-
-        from ..coronagraph.apodizer import DEFAULT_APODIZER
-        path = resources.files("yieldao") / "data" / DEFAULT_APODIZER
+    """A user apodizer (``--apodizer FILE``): FITS primary data or ``.npy``."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"apodizer file {str(path)!r} does not exist")
@@ -95,25 +91,19 @@ def _inputs(args, config):
 
 
 def _noise_model(args, basis, n_modes, n_pix, config):
+    """The sensor through the pipeline's one constructor
+    (:func:`yieldao.pipeline.sensors.wfs_for`); ``--apodizer`` picks the beam."""
+    # the command is an entry point: it may compose stages through the pipeline
+    from ..pipeline.sensors import wfs_for
     kind = args.wfs or config.wfs.noise_model
     if args.wfs is None and kind == "zernike" and basis is None:
         kind = "ideal"     # the default model needs the modes; --psd alone -> ideal sensor
-    if kind == "ideal":
-        return ideal_wfs(n_modes, n_pix, config.wfs)
-    if basis is None:
+    if kind == "zernike" and basis is None:
         raise InputError("--wfs zernike needs the spatial modes: use --series or --modes")
-    n = basis.modes.shape[-1]
-    from ..wavefront import make_luvoir_a_pupil
-    pupil = make_luvoir_a_pupil(n)
-    trans = pupil.transmission if pupil.transmission.shape == basis.mask.shape else \
-        basis.mask.astype(float)
-    trans = np.where(basis.mask, trans, 0.0)
-    if args.apodizer in (None, "default"):
-        from ..coronagraph.apodizer import default_apodizer
-        apod = default_apodizer(n)
-    else:
-        apod = None if args.apodizer == "none" else _load_array(args.apodizer)
-    return zernike_wfs(basis.modes, basis.mask, trans, n_pix, apodizer=apod, wfs=config.wfs)
+    extra = {}
+    if args.apodizer not in (None, "default"):
+        extra["apodizer"] = None if args.apodizer == "none" else _load_array(args.apodizer)
+    return wfs_for(basis, n_pix, config, kind=kind, n_modes=n_modes, **extra)
 
 
 def _write_residual_psd(path, psd, res, magnitude, loop):
@@ -138,8 +128,7 @@ def _write_residual_psd(path, psd, res, magnitude, loop):
 def run(args, config) -> int:
     loop = config.loop
     out = Path(args.out)
-    mags = parse_magnitudes(args.mags) if args.mags else parse_magnitudes(
-        f"{loop.magnitude_min}:{loop.magnitude_max}:{loop.magnitude_step}")
+    mags = parse_magnitudes(args.mags) if args.mags else loop.magnitude_grid()
     rates = args.rate or list(loop.rates_hz)
     npixs = args.npix or [config.wfs.pixels_across_pupil]
     psd, basis = _inputs(args, config)

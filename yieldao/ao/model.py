@@ -2,7 +2,7 @@
 section 4.1, eqs. ``PSDcorrection``, ``optimize_SI``, ``optimize_PC``, ``Mode_PSD_noise``)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -10,6 +10,8 @@ from ..defaults import LoopParams, TelescopeParams, WFSParams
 from ..errors import InputError, check_choice, check_finite, check_integer, check_positive
 from ..wavefront.products import ModalPSD
 from . import wfs as _wfs
+from .bound import minimum_variance_bound
+from .lqg import optimize_lqg
 from .optimize import (evaluation_grid, optimize_integrator, optimize_predictive,
                        residual_variance)
 from .products import ModalResiduals, best_per_magnitude
@@ -24,7 +26,12 @@ CONTROLLERS = ("integrator", "predictive", "lqg", "bound")
 
 @dataclass(frozen=True)
 class WFSNoiseModel:
-    """Noise propagation of a WFS for a set of modes (app. ``sec:WFSphotonnoise``).
+    """One wavefront sensor: its noise propagation for a set of modes and its photometry
+    (app. ``sec:WFSphotonnoise``; paper eqs. 17-20 of the appendix, ``Covariance_matrix``,
+    ``Pixel_PSD_noise``, ``Mode_PSD_noise``).
+
+    Build it with :func:`ideal_wfs` or :func:`zernike_wfs` (the pipeline's
+    :func:`yieldao.pipeline.sensors.wfs_for` picks the configured one and its apodizer).
 
     propagation_rad2 : (n_modes,)  ``diag((G^T G)^-1)`` [rad^2] (module notes of
         :mod:`yieldao.ao.wfs` for the units of G)
@@ -32,6 +39,8 @@ class WFSNoiseModel:
     ratio_to_ideal : (n_modes,)  propagation over the ideal sensor's ``beta^2 / n_pix``
     n_pix : int  pixels across the pupil
     kind : str  "ideal" or "zernike"
+    telescope, wfs : the photometry (collecting diameter, throughput to the WFS, band,
+        read noise) that turns a guide-star magnitude into photons per pixel.
     """
 
     propagation_rad2: np.ndarray
@@ -39,24 +48,50 @@ class WFSNoiseModel:
     ratio_to_ideal: np.ndarray
     n_pix: int
     kind: str
+    telescope: TelescopeParams = TelescopeParams()
+    wfs: WFSParams = WFSParams()
+
+    @property
+    def n_modes(self) -> int:
+        return int(np.asarray(self.propagation_rad2).size)
+
+    def noise_psd_m2_per_hz(self, magnitudes, rate_hz: float) -> np.ndarray:
+        """(n_mag, n_modes) level of the flat **one-sided** noise PSD on ``0 ... rate/2``
+        [m^2/Hz] (:func:`yieldao.ao.wfs.modal_noise_psd`: photon + read noise, integrates
+        to the per-frame variance), WFS exposure ``T = 1 / rate_hz``."""
+        check_positive("rate_hz", rate_hz)
+        return _wfs.modal_noise_psd(magnitudes, 1.0 / rate_hz, self.propagation_rad2,
+                                    self.n_pupil_pixels, self.telescope, self.wfs)
+
+    def truncate(self, n_modes: int) -> "WFSNoiseModel":
+        """The same sensor for its first ``n_modes`` modes (the propagation of a
+        least-squares reconstructor on fewer modes differs; use only where the modes
+        were reconstructed together, e.g. the ideal sensor)."""
+        n = check_integer("n_modes", n_modes, 1, self.n_modes)
+        return replace(self, propagation_rad2=np.asarray(self.propagation_rad2)[:n],
+                       ratio_to_ideal=np.asarray(self.ratio_to_ideal)[:n])
 
 
-def ideal_wfs(n_modes: int, n_pix: int = 64, wfs: WFSParams = WFSParams()) -> WFSNoiseModel:
+def ideal_wfs(n_modes: int, n_pix: int = 64, wfs: WFSParams = WFSParams(),
+              telescope: TelescopeParams = TelescopeParams()) -> WFSNoiseModel:
     """Ideal sensor: ``sigma^2 = beta^2 / N_photons`` per orthonormal mode (Guyon 2005)."""
     npx = _wfs.pupil_pixel_count(n_pix)
     prop = _wfs.ideal_noise_propagation(n_modes, npx, wfs.beta)
-    return WFSNoiseModel(prop, npx, np.ones(n_modes), int(n_pix), "ideal")
+    return WFSNoiseModel(prop, npx, np.ones(n_modes), int(n_pix), "ideal", telescope, wfs)
 
 
 def zernike_wfs(modes, mask, transmission, n_pix: int = 64, apodizer=None,
-                wfs: WFSParams = WFSParams()) -> WFSNoiseModel:
+                wfs: WFSParams = WFSParams(),
+                telescope: TelescopeParams = TelescopeParams()) -> WFSNoiseModel:
     """Linear Zernike WFS of :func:`yieldao.ao.wfs.zernike_interaction_matrix` (dot of
-    ``wfs.zernike_dot_diameter_lod``, phase ``wfs.zernike_phase_shift_rad``)."""
+    ``wfs.zernike_dot_diameter_lod``, phase ``wfs.zernike_phase_shift_rad``); with
+    ``apodizer`` the sensor sees the apodized beam (the paper's Fig. 17 set-up)."""
     g, neff = _wfs.zernike_interaction_matrix(
         modes, mask, transmission, n_pix, apodizer=apodizer,
         dot_diameter_lod=wfs.zernike_dot_diameter_lod, phase_shift_rad=wfs.zernike_phase_shift_rad)
     prop = _wfs.noise_propagation(g)
-    return WFSNoiseModel(prop, neff, prop * neff / wfs.beta ** 2, int(n_pix), "zernike")
+    return WFSNoiseModel(prop, neff, prop * neff / wfs.beta ** 2, int(n_pix), "zernike",
+                         telescope, wfs)
 
 
 def parse_magnitudes(text: str) -> np.ndarray:
@@ -74,7 +109,23 @@ def parse_magnitudes(text: str) -> np.ndarray:
 
 
 
-def _product(name, psd, mags, rate_hz, noise_model, loop, grid, noise, a, b, var, rep):
+def _sensor(noise_model, n_modes, telescope, wfs) -> WFSNoiseModel:
+    """The sensor to use: the given one (photometry overridden by explicit ``telescope`` /
+    ``wfs``) or the ideal sensor; its mode count must match the PSD's."""
+    if noise_model is None:
+        w = WFSParams() if wfs is None else wfs
+        noise_model = ideal_wfs(n_modes, w.pixels_across_pupil, w,
+                                TelescopeParams() if telescope is None else telescope)
+    if not isinstance(noise_model, WFSNoiseModel):
+        raise InputError(f"noise_model must be a WFSNoiseModel (ideal_wfs / zernike_wfs), got "
+                         f"{type(noise_model).__name__}")
+    if noise_model.n_modes != n_modes:
+        raise InputError(f"noise_model has {noise_model.n_modes} modes, the PSD has {n_modes}")
+    over = {k: v for k, v in (("telescope", telescope), ("wfs", wfs)) if v is not None}
+    return replace(noise_model, **over) if over else noise_model
+
+
+def _product(name, *, psd, mags, rate_hz, noise_model, loop, grid, noise, a, b, var, rep):
     """The :class:`ModalResiduals` of one optimisation or evaluation."""
     return ModalResiduals(
         controller=name, magnitudes=mags, rate_hz=rate_hz, n_pix=noise_model.n_pix,
@@ -93,7 +144,7 @@ class _NanReport:
 
 def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str = "integrator",
                     noise_model: WFSNoiseModel | None = None, loop: LoopParams = LoopParams(),
-                    telescope: TelescopeParams = TelescopeParams(), wfs: WFSParams = WFSParams(),
+                    telescope: TelescopeParams | None = None, wfs: WFSParams | None = None,
                     seed: int = 0) -> ModalResiduals:
     """Optimised controller and residual variance of every mode at every magnitude.
 
@@ -113,7 +164,10 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
         delay): a reference, not a controller -- ``a``, ``b`` are NaN (shape (.., 1)),
         margins NaN, no margin requirement.
     noise_model : WFSNoiseModel or None
-        Default: the ideal sensor with ``wfs.pixels_across_pupil`` pixels.
+        The sensor (noise propagation and photometry). Default: the ideal sensor with
+        ``wfs.pixels_across_pupil`` pixels.
+    telescope, wfs : TelescopeParams, WFSParams or None
+        Photometry overriding the sensor's own when given (None: the sensor's).
     seed : int
         Seed of the predictive optimiser's global sample.
     """
@@ -124,26 +178,20 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
     mags = check_finite("magnitudes", np.atleast_1d(np.asarray(magnitudes, dtype=float)))
     if mags.ndim != 1:
         raise InputError(f"magnitudes must be 1-D, got shape {mags.shape}")
-    n_modes = psd.n_modes
-    if noise_model is None:
-        noise_model = ideal_wfs(n_modes, wfs.pixels_across_pupil, wfs)
-    if noise_model.propagation_rad2.size != n_modes:
-        raise InputError(f"noise_model has {noise_model.propagation_rad2.size} modes, the PSD "
-                         f"has {n_modes}")
+    noise_model = _sensor(noise_model, psd.n_modes, telescope, wfs)
     T = 1.0 / rate_hz
     grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, loop.psd_extrapolation,
                            relative_resolution=loop.frequency_resolution)
-    noise = _wfs.modal_noise_psd(mags, T, noise_model.propagation_rad2,
-                                 noise_model.n_pupil_pixels, telescope, wfs)
+    noise = noise_model.noise_psd_m2_per_hz(mags, rate_hz)
     if controller == "bound":
-        from .bound import minimum_variance_bound
         bd = minimum_variance_bound(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, noise,
                                     loop.pure_delay_frames, loop.psd_extrapolation)
         nan = np.full(noise.shape, np.nan)
         rep = _NanReport(nan, nan)
         a = np.full(noise.shape + (1,), np.nan)
-        return _product("bound", psd, mags, rate_hz, noise_model, loop, grid, noise, a, a.copy(),
-                        bd.variance_m2, rep)
+        return _product("bound", psd=psd, mags=mags, rate_hz=rate_hz, noise_model=noise_model,
+                        loop=loop, grid=grid, noise=noise, a=a, b=a.copy(),
+                        var=bd.variance_m2, rep=rep)
     gain, var_int = optimize_integrator(grid, noise, loop)
     if controller == "integrator":
         a, b = gain[..., None], np.ones(gain.shape + (1,))
@@ -151,21 +199,20 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
     elif controller == "predictive":
         a, b, var = optimize_predictive(grid, noise, loop, integrator_gain=gain, seed=seed)
     else:
-        from .lqg import optimize_lqg
         a, b, var, _ = optimize_lqg(grid, noise, psd.freq_hz, psd.psd_m2_per_hz, loop,
                                     integrator=(gain, var_int))
     rep = check_controller(T, a, b, loop.pure_delay_frames, loop.min_gain_margin,
                            loop.min_phase_margin_deg)
     if not np.all(rep.acceptable):   # optimisers only return acceptable controllers
         raise RuntimeError("internal error: optimiser returned a controller below the margins")
-    return _product(controller, psd, mags, rate_hz, noise_model, loop, grid, noise, a, b,
-                    var, rep)
+    return _product(controller, psd=psd, mags=mags, rate_hz=rate_hz, noise_model=noise_model,
+                    loop=loop, grid=grid, noise=noise, a=a, b=b, var=var, rep=rep)
 
 
 def controller_residuals(psd: ModalPSD, magnitudes, rate_hz: float, a, b,
                          noise_model: WFSNoiseModel | None = None,
-                         loop: LoopParams = LoopParams(), telescope: TelescopeParams = TelescopeParams(),
-                         wfs: WFSParams = WFSParams(), name: str = "user") -> ModalResiduals:
+                         loop: LoopParams = LoopParams(), telescope: TelescopeParams | None = None,
+                         wfs: WFSParams | None = None, name: str = "user") -> ModalResiduals:
     """Residuals of a user-given controller ``(a, b)`` (eq. ``Predictive_controller``).
 
     ``a`` : (p + 1,), (n_modes, p + 1) or (n_mag, n_modes, p + 1); ``b`` likewise with q.
@@ -190,15 +237,13 @@ def controller_residuals(psd: ModalPSD, magnitudes, rate_hz: float, a, b,
     T = 1.0 / rate_hz
     rep = require_stable(T, a, b, loop.pure_delay_frames, loop.min_gain_margin,
                          loop.min_phase_margin_deg)
-    if noise_model is None:
-        noise_model = ideal_wfs(n_modes, wfs.pixels_across_pupil, wfs)
+    noise_model = _sensor(noise_model, n_modes, telescope, wfs)
     grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, loop.psd_extrapolation,
                            relative_resolution=loop.frequency_resolution)
-    noise = _wfs.modal_noise_psd(mags, T, noise_model.propagation_rad2,
-                                 noise_model.n_pupil_pixels, telescope, wfs)
+    noise = noise_model.noise_psd_m2_per_hz(mags, rate_hz)
     var = residual_variance(grid, noise, a, b, loop.pure_delay_frames)
-    return _product(name, psd, mags, rate_hz, noise_model, loop, grid, noise, a, b, var,
-                    rep)
+    return _product(name, psd=psd, mags=mags, rate_hz=rate_hz, noise_model=noise_model,
+                    loop=loop, grid=grid, noise=noise, a=a, b=b, var=var, rep=rep)
 
 
 def best_rate_residuals(psd: ModalPSD, magnitudes, rates_hz=None, controller="integrator",

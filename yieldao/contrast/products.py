@@ -13,13 +13,14 @@ the counts it computes belong to the coronagraph behind the map.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import InputError, check_finite, check_shape
 
-__all__ = ["ContrastMap"]
+__all__ = ["ContrastMap", "map_to_arrays", "map_from_arrays"]
 
 
 @dataclass(frozen=True)
@@ -181,3 +182,44 @@ class ContrastMap:
         out = ((1 - wm) * (1 - ws) * logc[im0, is0] + (1 - wm) * ws * logc[im0, is1]
                + wm * (1 - ws) * logc[im1, is0] + wm * ws * logc[im1, is1])
         return np.exp(out)
+
+
+# ----------------------------------------------------------------------------- NPZ form
+_MAP_ARRAYS = ("separation_lod", "magnitudes", "raw_contrast", "static_contrast",
+               "core_throughput", "core_area_lod2", "dark_hole_mean")
+_MAP_SCALARS = ("peak_per_lod2", "bandwidth_fraction", "collecting_area_m2")
+
+
+def map_to_arrays(cmap: ContrastMap) -> dict:
+    """A ContrastMap as a dict of arrays (NPZ-safe; metadata as JSON text)."""
+    out = {k: np.asarray(getattr(cmap, k)) for k in _MAP_ARRAYS}
+    out["scalars"] = np.array([cmap.wavelength_m, cmap.diameter_m,
+                               np.nan if cmap.static_dark_hole_mean is None
+                               else cmap.static_dark_hole_mean])
+    if cmap.sky_throughput is not None:
+        out["sky_throughput"] = np.asarray(cmap.sky_throughput)
+    out["photometry"] = np.array([np.nan if getattr(cmap, k) is None else getattr(cmap, k)
+                                  for k in _MAP_SCALARS], dtype=float)
+    out["pupil_id"] = np.array(cmap.pupil_id)
+    out["label"] = np.array(cmap.label)
+    out["metadata_json"] = np.array(json.dumps(cmap.metadata, default=str))
+    return out
+
+
+def map_from_arrays(arrays: dict) -> ContrastMap:
+    """Inverse of :func:`map_to_arrays`."""
+    wl, diam, static_dh = (float(v) for v in arrays["scalars"])
+    phot = {}
+    if "photometry" in arrays:
+        phot = {k: (None if np.isnan(v) else float(v))
+                for k, v in zip(_MAP_SCALARS, np.asarray(arrays["photometry"], float))}
+    if "sky_throughput" in arrays:
+        phot["sky_throughput"] = np.asarray(arrays["sky_throughput"])
+    if "pupil_id" in arrays:
+        phot["pupil_id"] = str(arrays["pupil_id"])
+    arr = {k: np.asarray(arrays[k]) for k in _MAP_ARRAYS if k != "dark_hole_mean"}
+    return ContrastMap(**phot, **arr,
+                       wavelength_m=wl, diameter_m=diam, label=str(arrays["label"]),
+                       metadata=json.loads(str(arrays["metadata_json"])),
+                       dark_hole_mean=np.asarray(arrays["dark_hole_mean"]),
+                       static_dark_hole_mean=static_dh)

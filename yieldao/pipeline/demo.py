@@ -22,10 +22,33 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from tqdm.auto import tqdm
 
 from .._io import NpzCache, atomic_path, content_key
+from ..ao.plots import plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions
+from ..ao.products import write_residuals_csv
+from ..ao.rates import NOISE_MODELS, rate_crossover
+from ..ao.transfer import rejection
+from ..ao.wfs import pixel_flux_ph_s, pupil_pixel_count
+from ..contrast.products import map_from_arrays, map_to_arrays
 from ..defaults import CONTROLLED_MODES, PM, Config
 from ..errors import InputError
+from ..wavefront import band_variance_fraction, modes_table, series_modes
+from ..wavefront.plots import plot_modes, plot_psds
+from ..yields.plots import plot_relative_yield, plot_targets
+from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary_table
+from .contrast_outputs import write_contrast_outputs
+from .report import write_report
+from .residuals import cached_residuals
+from .scenario import ContrastScenario, SweepTask, scenario_sweep_compute
+from .sensors import wfs_for
+from .sweep import run_sweep
+from .validate import demo_validation
+
+#: The paper's AO configuration of Figs. 10 and 11 (section 4.2): best of 100 Hz and 1 kHz
+#: per magnitude, 64 WFS pixels across the pupil.
+PAPER_RATES_HZ = (100.0, 1000.0)
+WFS_NPIX = 64
 
 __all__ = ["DemoSettings", "run_demo", "wavefront_stage", "ao_stage", "contrast_stage",
            "yield_stage", "contrast_scenarios", "run_yields_cached"]
@@ -52,7 +75,6 @@ class _Stages:
     """Progress bars per stage and wall-time bookkeeping."""
 
     def __init__(self, progress: bool):
-        from tqdm.auto import tqdm
         self.bar = tqdm(total=4, desc="yieldao demo", unit="stage", disable=not progress)
         self.times = {}
         self.t0 = time.perf_counter()
@@ -75,8 +97,6 @@ def _csv(df: pd.DataFrame, path: Path):
 
 # ----------------------------------------------------------------------------- stage 1
 def wavefront_stage(out: Path, cfg: Config, s: DemoSettings, cache: str):
-    from ..wavefront import band_variance_fraction, modes_table, series_modes
-    from ..wavefront.plots import plot_modes, plot_psds
     products, tables, numbers = {}, [], {}
     for name in ("A", "B", "C", "random"):
         n_modes = 60 if name == "random" else cfg.series.n_modes
@@ -109,29 +129,22 @@ def _crossing(mags, values, reference, factor):
     return float(mags[ok.max()]) if ok.size else None
 
 
-def ao_stage(out: Path, cfg: Config, s: DemoSettings, products, mags):
-    from ..ao.model import modal_residuals, zernike_wfs
-    from ..ao.plots import (plot_psd_before_after, plot_residuals_vs_magnitude,
-                            plot_transfer_functions)
-    from ..ao.products import write_residuals_csv
-    from ..coronagraph.apodizer import default_apodizer
-    from ..wavefront import make_luvoir_a_pupil
+def ao_stage(out: Path, cfg: Config, s: DemoSettings, products, mags, cache: str | None = None):
     basis, psd = products["B"]
     n = CONTROLLED_MODES["B"]
-    pupil = make_luvoir_a_pupil(basis.mask.shape[0])
-    trans = np.where(basis.mask, pupil.transmission, 0.0)
-    noise = zernike_wfs(basis.modes[:n], basis.mask, trans, 64,
-                        apodizer=default_apodizer(basis.mask.shape[0], cfg.coronagraph),
-                        wfs=cfg.wfs)
-    kw = dict(noise_model=noise, loop=cfg.loop, telescope=cfg.telescope, wfs=cfg.wfs,
-              seed=s.seed)
-    integ = modal_residuals(psd.truncate(n), mags, 1000.0, "integrator", **kw)
-    pred = modal_residuals(psd.truncate(n), mags, 100.0, "predictive", **kw)
+    noise = wfs_for(basis, WFS_NPIX, cfg, n_modes=n)
+
+    def run(rate, controller):
+        # cached by content: the contrast stage's B scenarios reuse these optimisations
+        return cached_residuals(psd.truncate(n), mags, rate, controller, noise, cfg.loop,
+                                s.seed, cache)
+    integ = run(1000.0, "integrator")
+    pred = run(100.0, "predictive")
     # the Kalman (LQG) controller is the reference curve of Fig. 7 (issue 3, beyond the paper)
-    lqg = modal_residuals(psd.truncate(n), mags, 1000.0, "lqg", **kw)
+    lqg = run(1000.0, "lqg")
     # the minimum variance of any linear controller (issue 11, beyond the paper): the
     # reference of Fig. 7 at both rates, beside the LQG controller
-    bound = {r: modal_residuals(psd.truncate(n), mags, r, "bound", **kw) for r in (100.0, 1000.0)}
+    bound = {r: run(r, "bound") for r in PAPER_RATES_HZ}
     write_residuals_csv(integ, out / "fig7_residuals_B_integrator_1kHz.csv")
     write_residuals_csv(pred, out / "fig7_residuals_B_predictive_100Hz.csv")
     write_residuals_csv(lqg, out / "fig7_residuals_B_lqg_1kHz.csv")
@@ -171,13 +184,22 @@ def ao_stage(out: Path, cfg: Config, s: DemoSettings, products, mags):
 def _read_noise(cfg: Config) -> dict:
     """Section 4.4.1: sigma_RON^2 / (F T) at V = 11, 128 px, 10 ms and the magnitude where
     the read noise equals the photon noise (F T = sigma_RON^2)."""
-    from ..ao.wfs import pixel_flux_ph_s, pupil_pixel_count
     npx = pupil_pixel_count(128)
     f11 = float(pixel_flux_ph_s(11.0, npx, cfg.telescope, cfg.wfs))
     f0 = float(pixel_flux_ph_s(0.0, npx, cfg.telescope, cfg.wfs))
     ron2 = cfg.wfs.read_noise_e ** 2
     return {"ron_ratio_V11": ron2 / (f11 * 0.01),
             "ron_limited_above_V": float(2.5 * np.log10(f0 * 0.01 / ron2)) if ron2 > 0 else None}
+
+
+def _paper(by, series: str, controller: str):
+    """The map of ``series`` / ``controller`` in the paper's configuration (Figs. 10-11)."""
+    return by[series, controller, PAPER_RATES_HZ, WFS_NPIX]
+
+
+def _nearest(grid, value) -> int:
+    """Index of the grid magnitude nearest ``value``."""
+    return int(np.argmin(np.abs(np.asarray(grid) - value)))
 
 
 def _faintest(mags, mask):
@@ -188,7 +210,6 @@ def _faintest(mags, mask):
 def _relaxation(cfg: Config) -> dict:
     """Section 3.3.1: 100 Hz integrator, no noise, 1 Hz disturbance: stability requirement
     relaxed by 1 / |H(1 Hz)| (10 pm -> 30 pm at g = 0.2, -> 100 pm at g = 0.6)."""
-    from ..ao.transfer import rejection
     out = {}
     for g in (0.2, 0.6):
         h = rejection(np.array([1.0]), 0.01, [g], [1.0], cfg.loop.pure_delay_frames)
@@ -199,15 +220,9 @@ def _relaxation(cfg: Config) -> dict:
 def rate_study(cfg: Config, s: DemoSettings, products, cache: str) -> dict:
     """Loop-rate crossover on C (predictive, 64 px, Zernike WFS) for the three WFS noise
     models of :mod:`yieldao.ao.rates`, cached by content."""
-    from ..ao.model import zernike_wfs
-    from ..ao.rates import NOISE_MODELS, rate_crossover
-    from ..coronagraph.apodizer import default_apodizer
-    from ..wavefront import make_luvoir_a_pupil
     basis, psd = products["C"]
     n = CONTROLLED_MODES["C"]
-    grid = np.asarray(cfg.loop.magnitude_min + cfg.loop.magnitude_step * np.arange(
-        int(round((cfg.loop.magnitude_max - cfg.loop.magnitude_min) / cfg.loop.magnitude_step))
-        + 1))
+    grid = cfg.loop.magnitude_grid()
     step = max(1.0, cfg.loop.magnitude_step)
     mags = grid[np.isclose(np.mod(grid - grid[0], step), 0) | np.isclose(
         np.mod(grid - grid[0], step), step)]
@@ -216,11 +231,8 @@ def rate_study(cfg: Config, s: DemoSettings, products, cache: str) -> dict:
     c = NpzCache(cache)
     got = c.get("rates", key)
     if got is None:
-        pupil = make_luvoir_a_pupil(basis.mask.shape[0])
-        trans = np.where(basis.mask, pupil.transmission, 0.0)
-        nm = zernike_wfs(basis.modes[:n], basis.mask, trans, 64,
-                         apodizer=default_apodizer(basis.mask.shape[0]), wfs=cfg.wfs)
-        res = rate_crossover(psd.truncate(n), mags, nm, (100.0, 1000.0), "predictive",
+        nm = wfs_for(basis, WFS_NPIX, cfg, kind="zernike", n_modes=n)
+        res = rate_crossover(psd.truncate(n), mags, nm, PAPER_RATES_HZ, "predictive",
                              cfg.loop, cfg.telescope, cfg.wfs,
                              float(psd.variance_m2()[n:].sum()), seed=s.seed)
         got = {}
@@ -238,23 +250,19 @@ def rate_study(cfg: Config, s: DemoSettings, products, cache: str) -> dict:
 
 # ----------------------------------------------------------------------------- stage 3
 def contrast_scenarios(mags, s: DemoSettings):
-    from ..contrast.pipeline import ContrastScenario
-    base = [ContrastScenario(series, ctrl, (100.0, 1000.0), 64, mags, seed=s.seed)
+    base = [ContrastScenario(series, ctrl, PAPER_RATES_HZ, WFS_NPIX, mags, seed=s.seed)
             for series in ("A", "B", "C") for ctrl in ("open", "integrator", "predictive")]
     # the best possible linear controller (issue 11, beyond the paper), reference of Fig. 10
-    base += [ContrastScenario(series, "bound", (100.0, 1000.0), 64, mags, seed=s.seed)
+    base += [ContrastScenario(series, "bound", PAPER_RATES_HZ, WFS_NPIX, mags, seed=s.seed)
              for series in ("B", "C")]
     fig12 = [ContrastScenario("C", "predictive", (r,), n, mags, seed=s.seed)
-             for n in s.npix_sweep for r in (100.0, 1000.0)]
-    fig13 = [ContrastScenario("random", "predictive", (1000.0,), 64, mags, seed=s.seed),
-             ContrastScenario("random", "open", (1000.0,), 64, mags, seed=s.seed)]
+             for n in s.npix_sweep for r in PAPER_RATES_HZ]
+    fig13 = [ContrastScenario("random", "predictive", (1000.0,), WFS_NPIX, mags, seed=s.seed),
+             ContrastScenario("random", "open", (1000.0,), WFS_NPIX, mags, seed=s.seed)]
     return base, fig12, fig13
 
 
 def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
-    from ..contrast.outputs import write_contrast_outputs
-    from ..contrast.pipeline import SweepTask, map_from_arrays, scenario_sweep_compute
-    from ..contrast.sweep import run_sweep
     base, fig12, fig13 = contrast_scenarios(mags, s)
     everything = list(dict.fromkeys(base + fig12 + fig13))
     tasks = [SweepTask(sc, cfg, cache) for sc in everything]
@@ -268,9 +276,9 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
     rows = []
     for series in ("A", "B", "C"):
         for ctrl in ("open", "integrator", "predictive"):
-            m = by[series, ctrl, (100.0, 1000.0), 64]
+            m = _paper(by, series, ctrl)
             for v in (0.0, 5.0, 10.0):
-                i = int(np.argmin(np.abs(m.magnitudes - v)))
+                i = _nearest(m.magnitudes, v)
                 rows.append({"series": series, "controller": ctrl, "magnitude": v,
                              "residual_rms_pm": m.metadata["residual_total_rms_pm"][i],
                              "open_loop_rms_pm": m.metadata["total_open_loop_rms_pm"],
@@ -279,19 +287,17 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
                              "best_rate_hz": m.metadata["best_rate_hz"][i]})
     comparison = pd.DataFrame(rows)
     _csv(comparison, out / "comparison_ABC.csv")
-    c_ol = by["C", "open", (100.0, 1000.0), 64]
-    b_ol = by["B", "open", (100.0, 1000.0), 64]
-    c_pred = by["C", "predictive", (100.0, 1000.0), 64]
-    c_int = by["C", "integrator", (100.0, 1000.0), 64]
-    i0 = int(np.argmin(np.abs(mags - 0.0)))
-    i5 = int(np.argmin(np.abs(mags - 5.0)))
+    c_ol = _paper(by, "C", "open")
+    b_ol = _paper(by, "B", "open")
+    c_pred = _paper(by, "C", "predictive")
+    c_int = _paper(by, "C", "integrator")
+    i0, i5, im4, i3 = (_nearest(mags, v) for v in (0.0, 5.0, -4.0, 3.0))
     c128 = by.get(("C", "predictive", (100.0,), 128))
-    im4 = int(np.argmin(np.abs(mags + 4.0)))
-    i3 = int(np.argmin(np.abs(mags - 3.0)))
-    a_ol = by["A", "open", (100.0, 1000.0), 64]
-    b_int = by["B", "integrator", (100.0, 1000.0), 64]
-    b_pred = by["B", "predictive", (100.0, 1000.0), 64]
-    c_bound = by["C", "bound", (100.0, 1000.0), 64]
+    rnd = by["random", "predictive", (1000.0,), WFS_NPIX]
+    a_ol = _paper(by, "A", "open")
+    b_int = _paper(by, "B", "integrator")
+    b_pred = _paper(by, "B", "predictive")
+    c_bound = _paper(by, "C", "bound")
     c_rates = np.asarray(c_pred.metadata["best_rate_hz"])
     numbers = {
         "static_contrast": c_ol.static_dark_hole_mean,
@@ -302,13 +308,10 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
         "C_sigma_V0_pm": min(c_pred.metadata["residual_total_rms_pm"][i0],
                              c_int.metadata["residual_total_rms_pm"][i0]),
         "C_contrast_gain_V0": float(c_ol.dark_hole_mean[0] / c_pred.dark_hole_mean[i0]),
-        "random_sigma_Vm4_pm": by["random", "predictive", (1000.0,), 64]
-        .metadata["residual_total_rms_pm"][0],
-        "random_openloop_pm": by["random", "predictive", (1000.0,), 64]
-        .metadata["total_open_loop_rms_pm"],
-        "random_not_corrected": by["random", "predictive", (1000.0,), 64]
-        .metadata["residual_total_rms_pm"][0] / by["random", "predictive", (1000.0,), 64]
-        .metadata["total_open_loop_rms_pm"],
+        "random_sigma_Vm4_pm": rnd.metadata["residual_total_rms_pm"][0],
+        "random_openloop_pm": rnd.metadata["total_open_loop_rms_pm"],
+        "random_not_corrected": rnd.metadata["residual_total_rms_pm"][0]
+        / rnd.metadata["total_open_loop_rms_pm"],
         "C_sigma_Vm4_pm": c_pred.metadata["residual_total_rms_pm"][im4],
         "C_pred_sigma_V0_pm": c_pred.metadata["residual_total_rms_pm"][i0],
         "C_bound_sigma_V0_pm": c_bound.metadata["residual_total_rms_pm"][i0],
@@ -337,8 +340,6 @@ def _yield_grid(cmap, step):
 
 def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     """Summary and allocation tables, cached as CSV by the content of every input."""
-    from ..contrast.pipeline import map_to_arrays
-    from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary_table
     key = content_key("yields", map_to_arrays(cmap), map_to_arrays(no_ao), params,
                       tuple(floors), np.asarray(mags), tuple(scenarios))
     folder = Path(cache) / f"yields-{key[:20]}"
@@ -362,11 +363,10 @@ def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
 
 
 def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
-    from ..yields.plots import plot_relative_yield, plot_targets
     params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star)
     floors = tuple(cfg.yields.noise_floor_fractions)
-    c_pred = by["C", "predictive", (100.0, 1000.0), 64]
-    c_open = by["C", "open", (100.0, 1000.0), 64]
+    c_pred = _paper(by, "C", "predictive")
+    c_open = _paper(by, "C", "open")
     grid = _yield_grid(c_pred, s.yield_magnitude_step)
     summ, alloc = run_yields_cached(c_pred, c_open, params, floors, grid,
                               ("stable", "lgs", "no-ao", "ngs-weighted", "ngs"), cache)
@@ -409,8 +409,7 @@ def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
     if s.compare_series_yields:
         comp = []
         for series in ("A", "B", "C"):
-            pred = by[series, "predictive", (100.0, 1000.0), 64]
-            open_ = by[series, "open", (100.0, 1000.0), 64]
+            pred, open_ = _paper(by, series, "predictive"), _paper(by, series, "open")
             sm, _ = run_yields_cached(pred, open_, params, floors, np.array([-4.0, 0.0, 5.0, 10.0]),
                                 ("stable", "lgs", "no-ao", "ngs"), cache)
             for f in floors:
@@ -451,7 +450,6 @@ def _catalogue_table(alloc: pd.DataFrame) -> pd.DataFrame:
 def validation_stage(out: Path, cfg: Config, s: DemoSettings, cache: str) -> dict:
     """Reduced time-domain check of the analytic AO and contrast model (issue 12):
     ``validation/validation.csv``, ``contrast_check.csv``, ``truncation_check.csv``."""
-    from .validate import demo_validation
     return demo_validation(out / "validation", cfg, s.seed, cache_dir=cache)
 
 
@@ -462,12 +460,10 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
 
     Returns the dict of key numbers (also written to ``results.json``).
     """
-    from ..contrast.pipeline import default_magnitudes
-    from .report import write_report
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cache = str(out / "cache")
-    mags = np.asarray(default_magnitudes(config))
+    mags = config.loop.magnitude_grid()
     if not np.any(np.isclose(mags, -4)) or not np.any(np.isclose(mags, 0)):
         raise InputError("the demo needs a magnitude grid containing -4 and 0")
     t_start = time.perf_counter()
@@ -475,7 +471,7 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
     try:
         products, table1, numbers = wavefront_stage(out, config, settings, cache)
         stages.done("wavefront")
-        numbers.update(ao_stage(out, config, settings, products, mags))
+        numbers.update(ao_stage(out, config, settings, products, mags, cache))
         numbers.update(rate_study(config, settings, products, cache))
         stages.done("ao")
         maps, by, comparison, more = contrast_stage(out, config, settings, mags, cache)

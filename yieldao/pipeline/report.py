@@ -7,6 +7,8 @@ import numpy as np
 
 from .. import __version__
 from .._io import atomic_path
+from ..ao.rates import NOISE_MODELS
+from ..coronagraph.apodizer import default_apodizer_record
 from .paper import CLAIMS, PAPER, check_claim, table1_dynamic_contrast, tolerance_text
 
 
@@ -46,7 +48,6 @@ def _coronagraph_sentence(c) -> str:
 
 
 def _apodizer_bullet(c) -> str:
-    from ..coronagraph.apodizer import default_apodizer_record
     rec = default_apodizer_record(c)
     text = (f"* Coronagraph: `{c.apodizer}`, an open-solver LP design of this package, not "
             "the LUVOIR-A design the paper used (FALCO/PROPER, binary, Gurobi-class "
@@ -264,7 +265,6 @@ def claims_section(n: dict, config) -> list:
                   "2T(S/N)^-2 makes photon noise 2/F independent of T, so only read noise "
                   "or a noise PSD proportional to 1/T can favour the slow loop.", "",
                   "| noise model | crossover V (1 kHz better below) |", "|---|---|"]
-        from ..ao.rates import NOISE_MODELS
         for name, desc in NOISE_MODELS.items():
             lines.append(f"| {desc} | {_fmt(rs.get(name, {}).get('crossover_V'))} |")
         lines += ["", "The package keeps the paper's stated equations (photon + 1 e- read "

@@ -28,6 +28,7 @@ mean OPD of the cube is removed (the modal formula assumes zero-mean coefficient
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,9 +36,18 @@ import numpy as np
 import pandas as pd
 
 from .._io import atomic_path
+from .._plotting import pyplot, save_figure
+from ..ao.model import CONTROLLERS, modal_residuals, residual_psd
+from ..ao.simulate import simulate_residuals
+from ..coronagraph.aplc import dark_hole_mask, make_aplc
+from ..coronagraph.apodizer import default_apodizer
+from ..coronagraph.long_exposure import long_exposure_intensity
+from ..coronagraph.sensitivity import compute_sensitivity
 from ..defaults import CONTROLLED_MODES, PM, Config
 from ..errors import InputError
+from ..wavefront import get_series, make_luvoir_a_pupil, modal_psd, pca_decompose
 from .paper import PAPER
+from .sensors import wfs_for
 
 __all__ = ["ValidationSettings", "run_validation", "demo_validation", "residual_table", "truncation_check",
            "plot_psd_comparison", "plot_contrast_comparison"]
@@ -86,7 +96,6 @@ def truncation_check(model, series, basis, dark_hole, n_frames: int = 2000,
                      n_modes: int = 10, batch: int = 16) -> dict:
     """Paper section 2.3: per-frame dark-hole mean of the full (open-loop) cube vs the
     same frames reduced to their first ``n_modes`` PCs."""
-    from ..coronagraph.long_exposure import long_exposure_intensity
     n_t = series.opd_m.shape[0]
     idx = np.linspace(0, n_t - 1, min(n_frames, n_t)).round().astype(int)
     mean_map = series.opd_m.mean(axis=0, dtype=np.float64)
@@ -133,8 +142,6 @@ def _csv(df: pd.DataFrame, path: Path) -> Path:
 
 def plot_psd_comparison(path, psd, res, chk, i_mag: int, loop, n_modes: int = 3):
     """Simulated (Welch of r(t)) vs analytic residual PSD of the first modes (as Fig. 8)."""
-    from .._plotting import pyplot, save_figure
-    from ..ao.model import residual_psd
     f, before, after = residual_psd(psd, res, i_mag, loop)
     plt = pyplot()
     n = min(n_modes, psd.n_modes)
@@ -158,7 +165,6 @@ def plot_psd_comparison(path, psd, res, chk, i_mag: int, loop, n_modes: int = 3)
 
 def plot_contrast_comparison(path, table: pd.DataFrame):
     """Modal-formula vs frame-by-frame dark-hole contrast vs magnitude per controller."""
-    from .._plotting import pyplot, save_figure
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.2))
     for j, (ctrl, t) in enumerate(table.groupby("controller", sort=False)):
@@ -185,14 +191,6 @@ def run_validation(series_name: str, controllers, magnitudes, out_dir,
     Returns a dict with the two tables (``validation``, ``contrast``), the truncation
     check (``truncation``) and the list of written files.
     """
-    from ..ao.model import CONTROLLERS, modal_residuals, zernike_wfs
-    from ..ao.simulate import simulate_residuals
-    from ..coronagraph.aplc import dark_hole_mask, make_aplc
-    from ..coronagraph.apodizer import default_apodizer
-    from ..coronagraph.long_exposure import long_exposure_intensity
-    from ..coronagraph.sensitivity import compute_sensitivity
-    from ..wavefront import get_series, make_luvoir_a_pupil, modal_psd, pca_decompose
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     controllers = list(controllers)
@@ -209,10 +207,8 @@ def run_validation(series_name: str, controllers, magnitudes, out_dir,
     n_ctrl = min(n_ctrl, basis.n_modes)
     n = basis.mask.shape[0]
     pupil = make_luvoir_a_pupil(n)
-    apod = default_apodizer(n)
-    trans = np.where(basis.mask, pupil.transmission, 0.0)
-    noise = zernike_wfs(basis.modes[:n_ctrl], basis.mask, trans, s.n_pix, apodizer=apod,
-                        wfs=config.wfs)
+    apod = default_apodizer(n, config.coronagraph)
+    noise = wfs_for(basis, s.n_pix, config, n_modes=n_ctrl, apodizer=apod)
     need_pupil = s.n_pupil_frames > 0 or s.n_truncation_frames > 0
     if need_pupil:
         model = make_aplc(pupil.transmission, apod, config.coronagraph)
@@ -296,7 +292,6 @@ def demo_validation(out_dir, config: Config = Config(), seed: int = 0, cache_dir
     Returns the numbers the report quotes: worst per-mode and total RMS ratios, contrast
     ratios and the truncation check.
     """
-    import dataclasses
     d = DEMO_VALIDATION
     s = dataclasses.replace(d["settings"], seed=seed)
     r = run_validation("B", d["controllers"], d["magnitudes"], out_dir, config, s,

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..ao.model import parse_magnitudes
+from ..errors import InputError
+from .validate import ValidationSettings, run_validation
+
 COMMAND = "validate"
 HELP = ("check the analytic model: frame-by-frame closed-loop simulation of the optimised "
         "controllers and APLC propagation of the residual OPD frames vs the transfer-function "
@@ -30,9 +34,6 @@ def add_arguments(p):
 
 
 def run(args, config) -> int:
-    from ..ao.model import parse_magnitudes
-    from ..errors import InputError
-    from .validate import ValidationSettings, run_validation
     ctrls = [c.strip() for c in args.controller.split(",") if c.strip()]
     if not ctrls:
         raise InputError("--controller must name at least one controller")

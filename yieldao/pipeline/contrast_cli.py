@@ -6,10 +6,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .._io import check_output_dir
+from ..ao.model import parse_magnitudes
+from ..contrast.products import map_from_arrays
 from ..errors import InputError
-from .pipeline import (CONTROLLERS, ContrastScenario, SweepTask, default_magnitudes,
-                       map_from_arrays, scenario_sweep_compute)
-from .sweep import run_sweep
+from .contrast_outputs import write_contrast_outputs
+from .scenario import (CONTROLLERS, SYNTHETIC_SERIES, ContrastScenario, SweepTask,
+                       design_grid, scenario_sweep_compute, series_file_hash,
+                       write_scenario_yip)
+from .sweep import check_scheduler_reachable, run_sweep
 
 COMMAND = "contrast"
 HELP = ("contrast stage: long-exposure raw contrast I = |E0|^2 + sum var_i |dE_i|^2 with the "
@@ -35,9 +40,10 @@ def add_arguments(p):
     p.add_argument("--mags", default=None,
                    help="guide-star V magnitudes 'start:stop:step' or a comma list "
                         "(default config loop: -4:11:0.5)")
-    p.add_argument("--wfs", choices=("zernike", "ideal"), default="zernike",
+    p.add_argument("--wfs", choices=("zernike", "ideal"), default=None,
                    help="WFS noise model: zernike (Zernike WFS on the apodized pupil, the "
-                        "paper's Fig. 17) or ideal (beta = 1)")
+                        "paper's Fig. 17) or ideal (beta = 1); default wfs.noise_model "
+                        "(zernike)")
     p.add_argument("--sensitivity", choices=("model", "table1"), default="model",
                    help="model: the package's APLC; table1: the paper's per-mode |dE|^2")
     p.add_argument("--figure12", action="store_true",
@@ -63,8 +69,7 @@ def add_arguments(p):
 
 def _preflight(scenarios, config):
     """Cheap checks before any work: series names/files and the synthetic grid size."""
-    from .pipeline import SYNTHETIC_SERIES, _design_grid, series_file_hash
-    design = _design_grid()
+    design = design_grid()
     labels = {}
     for sc in scenarios:
         other = labels.setdefault(sc.label(), sc)
@@ -81,8 +86,7 @@ def _preflight(scenarios, config):
 
 
 def scenarios_from_args(args, config):
-    from ..ao.model import parse_magnitudes
-    mags = tuple(parse_magnitudes(args.mags)) if args.mags else default_magnitudes(config)
+    mags = tuple(parse_magnitudes(args.mags) if args.mags else config.loop.magnitude_grid())
     rates = tuple(args.rates) if args.rates else tuple(config.loop.rates_hz)
     base = [ContrastScenario(series=s, controller=c, rates_hz=rates, n_pix=n, magnitudes=mags,
                              wfs=args.wfs, sensitivity=args.sensitivity, seed=args.seed)
@@ -108,8 +112,6 @@ def scenarios_from_args(args, config):
 
 
 def run(args, config) -> int:
-    from .outputs import write_contrast_outputs
-    from .._io import check_output_dir
     out = Path(args.out)
     scenarios, fig12, fig13 = scenarios_from_args(args, config)
     _preflight(scenarios, config)
@@ -121,7 +123,6 @@ def run(args, config) -> int:
             raise InputError(f"--yip-magnitude {args.yip_magnitude:g} is not on the magnitude "
                              f"grid {list(mags)}")
     if args.scheduler and str(args.scheduler).startswith(("tcp://", "tls://")):
-        from .sweep import check_scheduler_reachable
         check_scheduler_reachable(args.scheduler, args.scheduler_timeout)
     out.mkdir(parents=True, exist_ok=True)
     cache = args.cache or str(out / "cache")
@@ -132,7 +133,6 @@ def run(args, config) -> int:
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
     write_contrast_outputs(maps, out, fig12=fig12, fig13=fig13)
     if args.yip_magnitude is not None:
-        from .pipeline import write_scenario_yip
         for sc, cmap in maps.items():
             write_scenario_yip(sc, cmap, args.yip_magnitude,
                                out / f"yip_{sc.label()}_V{args.yip_magnitude:g}", config, cache)

@@ -1,4 +1,6 @@
-"""End-to-end contrast scenarios: series -> modes -> AO residuals -> contrast map.
+"""End-to-end contrast scenarios: series -> modes -> AO residuals -> contrast map (the
+composition of the wavefront, ao, coronagraph and contrast stages; moved here from
+``yieldao.contrast`` so that the stages stay plain libraries).
 
 A :class:`ContrastScenario` is a frozen, content-hashable description of one curve of the
 paper's Figures 10, 12 and 13 (series, controller, loop rates, WFS sampling, magnitude
@@ -9,9 +11,13 @@ same numbers serially, in local processes or on a Dask cluster.
 
 Choices where the paper is silent (each a field of the scenario):
 
-* ``wfs="zernike"``: the WFS noise propagation diag((G^T G)^-1) of a linear Zernike WFS
-  looking at the apodized pupil (the paper's Fig. 17 set-up); ``"ideal"`` gives the
-  beta = 1 reference.
+* ``wfs``: None (default) takes the configuration's ``wfs.noise_model``; ``"zernike"``:
+  the WFS noise propagation diag((G^T G)^-1) of a linear Zernike WFS looking at the
+  apodized pupil (the paper's Fig. 17 set-up); ``"ideal"`` gives the beta = 1 reference.
+  The sensor is built by :func:`yieldao.pipeline.sensors.wfs_for`, the one constructor.
+* AO residuals are cached by content (:mod:`yieldao.pipeline.residuals`) in the
+  scenario's cache folder, so scenarios sharing a (series, controller, rate, sensor)
+  optimise it once.
 * ``n_sensitivity_modes``: modes entering the long-exposure formula; default the larger of
   10 and the number of controlled modes (the paper uses 10 for B: < 1 % error).
 * ``sensitivity="model"``: the package's compact APLC with its default apodizer;
@@ -22,27 +28,32 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path, PurePath
 
 import numpy as np
+from astropy.io import fits
 
-from ..defaults import CONTROLLED_MODES, Config
+from .._io import content_key, file_sha256
+from ..contrast.export import write_yield_input_package, yip_model
+from ..contrast.maps import contrast_map, modal_variances
+from ..contrast.products import ContrastMap, map_to_arrays
+from ..coronagraph.aplc import make_aplc
+from ..coronagraph.apodizer import DEFAULT_APODIZER, default_apodizer
+from ..coronagraph.products import from_table1
+from ..coronagraph.sensitivity import compute_sensitivity
+from ..defaults import CONTROLLED_MODES, SERIES_NAMES, Config
 from ..errors import InputError, check_choice
-from .maps import contrast_map, modal_variances
-from .products import ContrastMap
+from ..wavefront import make_luvoir_a_pupil, series_modes
+from .residuals import cached_best_rate_residuals
+from .sensors import WFS_KINDS, wfs_for
 
-__all__ = ["ContrastScenario", "SweepTask", "default_magnitudes", "compute_contrast",
-           "write_scenario_yip",
-           "map_to_arrays", "series_file_hash", "check_series_grid", "map_from_arrays",
-           "scenario_sweep_compute", "CONTROLLERS"]
+__all__ = ["ContrastScenario", "SweepTask", "compute_contrast", "write_scenario_yip",
+           "series_file_hash", "check_series_grid", "design_grid", "scenario_sweep_compute",
+           "CONTROLLERS", "SYNTHETIC_SERIES"]
 
 CONTROLLERS = ("open", "integrator", "predictive", "lqg", "bound")
-SYNTHETIC_SERIES = ("A", "B", "C", "random")
-
-
-def default_magnitudes(config: Config = Config()) -> tuple:
-    lp = config.loop
-    n = int(round((lp.magnitude_max - lp.magnitude_min) / lp.magnitude_step)) + 1
-    return tuple(float(m) for m in lp.magnitude_min + lp.magnitude_step * np.arange(n))
+SYNTHETIC_SERIES = SERIES_NAMES
 
 
 @dataclass(frozen=True)
@@ -56,14 +67,16 @@ class ContrastScenario:
     magnitudes: tuple = ()
     n_controlled: int | None = None
     n_sensitivity_modes: int | None = None
-    wfs: str = "zernike"
+    #: WFS noise model; None = the configuration's ``wfs.noise_model``
+    wfs: str | None = None
     sensitivity: str = "model"
     seed: int = 0
     rms_scale: float = 1.0
 
     def __post_init__(self):
         check_choice("controller", self.controller, CONTROLLERS)
-        check_choice("wfs", self.wfs, ("zernike", "ideal"))
+        if self.wfs is not None:
+            check_choice("wfs", self.wfs, WFS_KINDS)
         check_choice("sensitivity", self.sensitivity, ("model", "table1"))
         if not self.rates_hz or any(r <= 0 for r in self.rates_hz):
             raise InputError(f"rates_hz = {self.rates_hz!r} must be positive loop rates")
@@ -83,7 +96,6 @@ class ContrastScenario:
     def label(self) -> str:
         """Short name used in file names: a series file is named by its stem (a path in
         a label would put the products in sub-folders)."""
-        from pathlib import PurePath
         rates = "+".join(f"{r:g}" for r in self.rates_hz)
         series = (self.series if self.series in SYNTHETIC_SERIES
                   else PurePath(self.series).name.split(".")[0] or "series")
@@ -95,9 +107,6 @@ def series_file_hash(series: str) -> str | None:
 
     Raises InputError when ``series`` is neither a synthetic name nor an existing file.
     """
-    from pathlib import Path
-
-    from .._io import file_sha256
     if series in SYNTHETIC_SERIES:
         return None
     if not Path(series).is_file():
@@ -106,13 +115,8 @@ def series_file_hash(series: str) -> str | None:
     return file_sha256(series)
 
 
-def _design_grid() -> int:
+def design_grid() -> int:
     """Pixels across the pupil of the grid the shipped default apodizer was designed on."""
-    from importlib import resources
-
-    from astropy.io import fits
-
-    from ..coronagraph.apodizer import DEFAULT_APODIZER
     with resources.as_file(resources.files("yieldao") / "data" / DEFAULT_APODIZER) as p:
         return int(fits.getheader(p)["NAXIS1"])
 
@@ -128,10 +132,9 @@ def check_series_grid(basis, label: str = "series", pupil=None) -> None:
     already checks; (2) the grid is not the apodizer's design grid, where the resampled
     apodizer no longer makes the dark hole.
     """
-    from ..wavefront import make_luvoir_a_pupil
     mask = np.asarray(basis.mask, bool)
     n = mask.shape[-1]
-    design = _design_grid()
+    design = design_grid()
     if mask.shape != (design, design):
         raise InputError(
             f"{label}: modes on a {mask.shape[0]}x{mask.shape[1]} grid, but the coronagraph's "
@@ -150,23 +153,13 @@ def check_series_grid(basis, label: str = "series", pupil=None) -> None:
             "MASK extension equal to it)")
 
 
-def _apodizer(n_pixels: int, params=None):
-    """The configured apodizer (``CoronagraphParams.apodizer``) on the working grid (WFS
-    beam and coronagraph)."""
-    from ..coronagraph.apodizer import default_apodizer
-    return default_apodizer(n_pixels, params)
-
-
 def _sensitivity(scenario: ContrastScenario, basis, config: Config, cache_dir):
-    from ..coronagraph.products import from_table1
-    from ..coronagraph.sensitivity import compute_sensitivity
-    from ..wavefront import make_luvoir_a_pupil
     n = basis.modes.shape[-1]
     pupil = make_luvoir_a_pupil(n)
     check_series_grid(basis, f"series {scenario.series!r}", pupil)
     n_sens = min(scenario.sensitivity_modes(), basis.n_modes)
     sens = compute_sensitivity(pupil, basis.modes[:n_sens],
-                               _apodizer(n, config.coronagraph),
+                               default_apodizer(n, config.coronagraph),
                                config.coronagraph, cache_dir=cache_dir,
                                label=f"APLC {scenario.series}")
     if scenario.sensitivity == "table1":
@@ -176,25 +169,17 @@ def _sensitivity(scenario: ContrastScenario, basis, config: Config, cache_dir):
     return pupil, sens
 
 
-def _residual_variances(scenario, basis, psd, pupil, config, magnitudes):
+def _residual_variances(scenario, basis, psd, config, magnitudes, cache_dir=None):
     """(n_mag, n_controlled) AO residuals, per-magnitude rate and WFS model report."""
     n_ctrl = min(scenario.controlled(), psd.n_modes)
     ol = psd.variance_m2()
     if scenario.controller == "open" or n_ctrl == 0:
         return (np.broadcast_to(ol[:n_ctrl], (magnitudes.size, n_ctrl)).copy(),
                 np.zeros(magnitudes.size), np.ones(n_ctrl))
-    from ..ao.model import best_rate_residuals, ideal_wfs, zernike_wfs
-    if scenario.wfs == "ideal":
-        noise = ideal_wfs(n_ctrl, scenario.n_pix, config.wfs)
-    else:
-        mask = basis.mask
-        trans = np.where(mask, pupil.transmission, 0.0)
-        noise = zernike_wfs(basis.modes[:n_ctrl], mask, trans, scenario.n_pix,
-                            apodizer=_apodizer(mask.shape[0], config.coronagraph),
-                            wfs=config.wfs)
-    res = best_rate_residuals(psd.truncate(n_ctrl), magnitudes, scenario.rates_hz,
-                              scenario.controller, noise, config.loop,
-                              telescope=config.telescope, wfs=config.wfs, seed=scenario.seed)
+    noise = wfs_for(basis, scenario.n_pix, config, kind=scenario.wfs, n_modes=n_ctrl)
+    res = cached_best_rate_residuals(psd.truncate(n_ctrl), magnitudes, scenario.rates_hz,
+                                     scenario.controller, noise, config.loop,
+                                     seed=scenario.seed, cache_dir=cache_dir)
     return res.residual_variance_m2, res.rate_hz, res.noise_ratio_to_ideal
 
 
@@ -205,14 +190,13 @@ def compute_contrast(scenario: ContrastScenario, config: Config = Config(),
     The map's metadata records the scenario, the best loop rate at each magnitude, the
     per-mode open-loop and residual RMS, and the WFS noise ratio to the ideal sensor.
     """
-    from ..wavefront import series_modes
-    mags = np.asarray(scenario.magnitudes or default_magnitudes(config), float)
+    mags = np.asarray(scenario.magnitudes or config.loop.magnitude_grid(), float)
     n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
     basis, psd = series_modes(scenario.series, config, seed=scenario.seed,
                               n_modes=max(config.series.n_modes, n_needed),
                               rms_scale=scenario.rms_scale, cache_dir=cache_dir)
     pupil, sens = _sensitivity(scenario, basis, config, cache_dir)
-    res_var, rates, ratio = _residual_variances(scenario, basis, psd, pupil, config, mags)
+    res_var, rates, ratio = _residual_variances(scenario, basis, psd, config, mags, cache_dir)
     n_ctrl = res_var.shape[1]
     var = modal_variances(res_var, psd.variance_m2(), sens.n_modes, n_ctrl)
     meta = {"scenario": dataclasses.asdict(scenario), "best_rate_hz": rates.tolist(),
@@ -230,9 +214,6 @@ def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude:
                        out_dir, config: Config = Config(), cache_dir=None):
     """Yield input package (:mod:`yieldao.contrast.export`) of a computed scenario at one
     guide-star magnitude of its grid."""
-    from ..coronagraph.aplc import make_aplc
-    from ..wavefront import series_modes
-    from .export import write_yield_input_package
     i = np.flatnonzero(np.isclose(cmap.magnitudes, magnitude))
     if i.size == 0:
         raise InputError(f"magnitude {magnitude:g} is not on the map's grid "
@@ -242,9 +223,8 @@ def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude:
                             n_modes=max(config.series.n_modes, n_needed),
                             rms_scale=scenario.rms_scale, cache_dir=cache_dir)
     pupil, sens = _sensitivity(scenario, basis, config, cache_dir)
-    from .export import yip_model
     var = np.asarray(cmap.metadata["variances_m2"])[i[0]]
-    model = make_aplc(pupil.transmission, _apodizer(pupil.n_pixels, config.coronagraph),
+    model = make_aplc(pupil.transmission, default_apodizer(pupil.n_pixels, config.coronagraph),
                       config.coronagraph, diameter_m=pupil.diameter_m)
     kw = {}
     if scenario.sensitivity == "table1":
@@ -264,47 +244,6 @@ def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude:
 
 
 # ----------------------------------------------------------------------------- sweeps
-_MAP_ARRAYS = ("separation_lod", "magnitudes", "raw_contrast", "static_contrast",
-               "core_throughput", "core_area_lod2", "dark_hole_mean")
-_MAP_SCALARS = ("peak_per_lod2", "bandwidth_fraction", "collecting_area_m2")
-
-
-def map_to_arrays(cmap: ContrastMap) -> dict:
-    """A ContrastMap as a dict of arrays (NPZ-safe; metadata as JSON text)."""
-    import json
-    out = {k: np.asarray(getattr(cmap, k)) for k in _MAP_ARRAYS}
-    out["scalars"] = np.array([cmap.wavelength_m, cmap.diameter_m,
-                               np.nan if cmap.static_dark_hole_mean is None
-                               else cmap.static_dark_hole_mean])
-    if cmap.sky_throughput is not None:
-        out["sky_throughput"] = np.asarray(cmap.sky_throughput)
-    out["photometry"] = np.array([np.nan if getattr(cmap, k) is None else getattr(cmap, k)
-                                  for k in _MAP_SCALARS], dtype=float)
-    out["pupil_id"] = np.array(cmap.pupil_id)
-    out["label"] = np.array(cmap.label)
-    out["metadata_json"] = np.array(json.dumps(cmap.metadata, default=str))
-    return out
-
-
-def map_from_arrays(arrays: dict) -> ContrastMap:
-    import json
-    wl, diam, static_dh = (float(v) for v in arrays["scalars"])
-    phot = {}
-    if "photometry" in arrays:
-        phot = {k: (None if np.isnan(v) else float(v))
-                for k, v in zip(_MAP_SCALARS, np.asarray(arrays["photometry"], float))}
-    if "sky_throughput" in arrays:
-        phot["sky_throughput"] = np.asarray(arrays["sky_throughput"])
-    if "pupil_id" in arrays:
-        phot["pupil_id"] = str(arrays["pupil_id"])
-    arr = {k: np.asarray(arrays[k]) for k in _MAP_ARRAYS if k != "dark_hole_mean"}
-    return ContrastMap(**phot, **arr,
-                       wavelength_m=wl, diameter_m=diam, label=str(arrays["label"]),
-                       metadata=json.loads(str(arrays["metadata_json"])),
-                       dark_hole_mean=np.asarray(arrays["dark_hole_mean"]),
-                       static_dark_hole_mean=static_dh)
-
-
 @dataclass(frozen=True)
 class SweepTask:
     """A scenario with the configuration and cache directory it runs with (picklable)."""
@@ -320,7 +259,6 @@ class SweepTask:
         """Content key: scenario, configuration, package version and -- for a series
         given as a file -- the SHA-256 of the file's bytes, so a cube edited in place
         under the same name is recomputed (the cache folder does not matter)."""
-        from .._io import content_key
         return content_key(self.scenario, self.config, series_file_hash(self.scenario.series))
 
 

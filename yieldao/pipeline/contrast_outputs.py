@@ -3,14 +3,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from astropy.table import Table
+
 from .._io import atomic_path
+from ..contrast.fits_io import to_fits
+from ..contrast.plots import plot_contrast_vs_magnitude, plot_npix_sweep, plot_residual_sigma
 
 __all__ = ["write_profiles_csv", "write_contrast_outputs"]
 
 
 def write_profiles_csv(maps, path):
     """ECSV of the radial profiles: one row per (scenario, magnitude, separation)."""
-    from astropy.table import Table
     rows = {"scenario": [], "magnitude": [], "separation_lod": [], "raw_contrast": [],
             "static_contrast": [], "dynamic_contrast": []}
     for label, cmap in maps:
@@ -38,8 +41,6 @@ def write_contrast_outputs(maps: dict, out, fig12=(), fig13=()) -> None:
     ``maps``: {ContrastScenario: ContrastMap}; ``fig12``/``fig13``: the scenarios of those
     figures (the others with series A/B/C make Fig. 10).
     """
-    from .fits_io import to_fits
-    from .plots import plot_contrast_vs_magnitude, plot_npix_sweep, plot_residual_sigma
     out = Path(out)
     for sc, cmap in maps.items():
         to_fits(cmap, out / f"contrast_{sc.label()}.fits")
