@@ -146,11 +146,26 @@ def config_to_dict(cfg: Config) -> dict:
     return dataclasses.asdict(cfg)
 
 
+def _toml_string(v: str) -> str:
+    """TOML basic string, ASCII only: quotes, backslashes, control and non-ASCII
+    characters escaped (so a path such as C:\\new or a non-ASCII name reads back)."""
+    out = []
+    for ch in v:
+        o = ord(ch)
+        if ch in ('"', "\\"):
+            out.append("\\" + ch)
+        elif 0x20 <= o < 0x7F:
+            out.append(ch)
+        else:
+            out.append(f"\\u{o:04X}" if o <= 0xFFFF else f"\\U{o:08X}")
+    return '"' + "".join(out) + '"'
+
+
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
-        return '"' + v.replace('"', '\\"') + '"'
+        return _toml_string(v)
     if isinstance(v, (tuple, list)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     return repr(v)

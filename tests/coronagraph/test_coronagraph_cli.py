@@ -35,6 +35,16 @@ def test_cli_writes_the_product_tables_and_figures(modes_dir, tmp_path, capsys):
                  "throughput.csv", "summary.json"):
         assert (out / name).stat().st_size > 0
     assert "static dark-hole contrast" in capsys.readouterr().out
+    # issue 15: the product records the configuration and the input it was made from
+    import hashlib
+
+    from yieldao._fitsmeta import read_fits_config
+    from yieldao.config import config_to_toml, load_config
+    hdr = fits.getheader(out / "sensitivity.fits")
+    assert hdr["MODSHA"] == hashlib.sha256((modes_dir / "modes.fits").read_bytes()).hexdigest()
+    assert hdr["NMODES"] == 3 and hdr["DATE"].startswith("20")
+    assert read_fits_config(out / "sensitivity.fits") == config_to_toml(
+        load_config(overrides=["coronagraph.throughput_step_lod=2.0"]))
 
 
 def test_cli_reports_a_missing_modes_file(tmp_path, capsys):

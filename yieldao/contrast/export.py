@@ -49,6 +49,14 @@ only the keys yippy's ``HeaderData`` recognises (``PIXSCALE`` [lambda0/D per pix
 comments, so yippy loads the package without a warning; the image unit and the
 package's provenance are in ``yieldao_provenance.json`` beside the FITS files (a
 ``BUNIT`` card or a second HDU would make yippy warn about unhandled keys).
+
+Metadata. yippy checks only the primary header of ``stellar_intens.fits`` against its
+key list, so that file keeps the keys above and nothing else. The four other files carry,
+in addition, DATE, ORIGIN, YAOVERS and the provenance cards
+(:func:`yieldao._fitsmeta.stamp_header`) and, when a configuration is given, a
+``CONFIG`` extension with its TOML text (:func:`yieldao._fitsmeta.read_fits_config`);
+yippy reads their primary data only. ``yieldao_provenance.json`` records the date and
+the configuration too.
 """
 from __future__ import annotations
 
@@ -185,7 +193,7 @@ def write_yield_input_package(out_dir, model, dynamic_intensity=None, *,
                               diameter_m: float = 15.0, inscribed_m: float = 13.5,
                               offsets_lod=None,
                               stellar_diameters_lod=DEFAULT_STELLAR_DIAMETERS_LOD,
-                              provenance: dict | None = None) -> Path:
+                              provenance: dict | None = None, config=None) -> Path:
     """Write a YIP folder for one long-exposure (post-AO) stellar intensity.
 
     Parameters
@@ -205,12 +213,20 @@ def write_yield_input_package(out_dir, model, dynamic_intensity=None, *,
     stellar_diameters_lod : array
         Stellar angular diameters of the cube [lambda0/D], from 0, increasing.
     provenance : dict, optional
-        Scalars written to ``yieldao_provenance.json``.
+        Scalars written to ``yieldao_provenance.json`` and, as header cards, to every file
+        but ``stellar_intens.fits`` (whose header yippy checks key by key).
+    config : yieldao.defaults.Config or str, optional
+        Configuration of the run: TOML text in the JSON record and in a ``CONFIG``
+        extension of the same files.
     """
     from astropy.io import fits
 
     from .. import __version__
+    from .._fitsmeta import config_hdu, config_text, fits_date, stamp_header
     ymodel = yip_model(model)
+    prov = {str(k): v for k, v in (provenance or {}).items()
+            if isinstance(v, (int, float, str, bool))}
+    toml = None if config is None else config_text(config)
     m = ymodel.image_lod.size
     if dynamic_intensity is not None and modes is not None:
         raise InputError("give dynamic_intensity or modes + variances_m2, not both")
@@ -251,17 +267,23 @@ def write_yield_input_package(out_dir, model, dynamic_intensity=None, *,
         "sky_trans.fits": sky,
     }
     for name, data in files.items():
+        hdus = [fits.PrimaryHDU(np.asarray(data, dtype=np.float64), header=hdr.copy())]
+        if name != "stellar_intens.fits":      # yippy: only its own keys in that header
+            stamp_header(hdus[0].header, prov)
+            if toml is not None:
+                hdus.append(config_hdu(toml))
         with atomic_path(out / name) as tmp:
-            fits.PrimaryHDU(np.asarray(data, dtype=np.float64), header=hdr).writeto(
-                tmp, overwrite=True)
+            fits.HDUList(hdus).writeto(tmp, overwrite=True)
     record = {"made_by": f"yieldao {__version__} (yieldao.contrast.export)",
+              "date": fits_date(),
               "image_unit": "fraction of the energy entering the telescope per pixel "
                             "(dimensionless), band average",
               "stellar_diameters_unit": "lambda0/D", "offsets_unit": "lambda0/D",
               "wavelengths_m": [float(w) for w in ymodel.wavelengths_m],
               "dynamic_term": "modes" if modes is not None else
               ("map" if dynamic_intensity is not None else "none"),
-              **{str(k): v for k, v in (provenance or {}).items()
-                 if isinstance(v, (int, float, str, bool))}}
+              **prov}
+    if toml is not None:
+        record["config_toml"] = toml
     atomic_write_bytes(out / PROVENANCE_FILE, (json.dumps(record, indent=2) + "\n").encode())
     return out

@@ -3,19 +3,24 @@
 Layout
 ------
 Primary HDU
-    Image ``raw_contrast`` (NAXIS1 = separation, NAXIS2 = magnitude), BUNIT = normalised
-    intensity (relative to the peak of the unocculted PSF, paper section 2.3). Header:
-    WAVELEN [m], DIAMETR [m], LABEL, YAO_VERS (package version), YAO_PROD = ContrastMap,
-    axis descriptions, and the map's metadata as JSON (long-string CONTINUE cards).
+    Image ``raw_contrast`` (NAXIS1 = separation, NAXIS2 = magnitude), BUNIT = '' (a
+    normalised intensity: relative to the peak of the unocculted PSF, paper section 2.3).
+    Header: WAVELEN [m], DIAMETR [m], LABEL, YAO_PROD = ContrastMap, axis descriptions,
+    the map's metadata as JSON (long-string CONTINUE cards), and DATE, ORIGIN, YAOVERS
+    (package version) and provenance cards (:func:`yieldao._fitsmeta.stamp_header`).
     Photometry of the coronagraph (when the map has it): PEAKNORM = peak_per_lod2
     [(lambda/D)^-2, fraction of the entering energy], BANDFRAC = bandwidth_fraction,
     BANDWID = band width [m], COLLAREA = collecting_area_m2 [m^2], PUPILID.
 ``SEPARATION`` binary table
     separation_lod [lambda/D], static_contrast, core_throughput, core_area_lod2
-    [(lambda/D)^2], sky_throughput (when present), with TUNITs.
+    [(lambda/D)^2], sky_throughput (when present). lambda/D has no FITS unit string: it
+    is a dimensionless angle ratio, so these columns have no TUNIT and state the unit in
+    the TTYPE comment (files of earlier versions, with TUNIT 'lambda/D', still read).
 ``MAGNITUDES`` binary table
     magnitude [mag] (guide-star V magnitude); dark_hole_mean (normalised intensity,
     per magnitude) when the map has it. Header STATDHM = static_dark_hole_mean.
+``CONFIG`` binary table (when written with a configuration)
+    The configuration TOML, one line per row (:func:`yieldao._fitsmeta.read_fits_config`).
 
 Written atomically (:func:`yieldao._io.atomic_path`). Reading checks the product tag,
 shapes and units, and raises :class:`~yieldao.errors.InputError` otherwise.
@@ -28,19 +33,34 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._fitsmeta import config_hdu, stamp_header
 from .._io import atomic_path
 from ..errors import InputError
 from .products import ContrastMap
 
 __all__ = ["to_fits", "from_fits"]
 
-_SEP_COLUMNS = (("separation_lod", "lambda/D"), ("static_contrast", ""),
-                ("core_throughput", ""), ("core_area_lod2", "(lambda/D)^2"))
+#: (column, unit stated in the TTYPE comment); none has a TUNIT (all dimensionless).
+_SEP_COLUMNS = (("separation_lod", "[lambda/D] angular separation"),
+                ("static_contrast", "static raw contrast (normalised intensity)"),
+                ("core_throughput", "core throughput (fraction)"),
+                ("core_area_lod2", "[(lambda/D)^2] photometric aperture area"))
+#: TUNITs accepted on reading (yieldao <= 0.1.0 wrote the lambda/D forms).
+_LEGACY_UNITS = {"separation_lod": {"", "lambda/D"}, "core_area_lod2": {"", "(lambda/D)^2"}}
 
 
-def to_fits(cmap: ContrastMap, path) -> Path:
-    """Write ``cmap`` to ``path`` (FITS), atomically; returns the path."""
+def to_fits(cmap: ContrastMap, path, *, config=None, provenance: dict | None = None) -> Path:
+    """Write ``cmap`` to ``path`` (FITS), atomically; returns the path.
+
+    Parameters
+    ----------
+    cmap : ContrastMap
+    path : path
+    config : yieldao.defaults.Config or str, optional
+        Configuration of the run, recorded as TOML in a ``CONFIG`` extension.
+    provenance : dict, optional
+        Header cards naming the inputs (e.g. ``SRCSHA``: SHA-256 of a user cube).
+    """
     from astropy.io import fits
 
     if not isinstance(cmap, ContrastMap):
@@ -48,8 +68,7 @@ def to_fits(cmap: ContrastMap, path) -> Path:
     prim = fits.PrimaryHDU(np.asarray(cmap.raw_contrast, dtype=np.float64))
     h = prim.header
     h["YAO_PROD"] = ("ContrastMap", "yieldao product type")
-    h["YAO_VERS"] = (__version__, "yieldao version that wrote the file")
-    h["BUNIT"] = ("normalised intensity", "raw contrast / unocculted PSF peak")
+    h["BUNIT"] = ("", "raw contrast: intensity / unocculted PSF peak")
     h["CTYPE1"] = ("SEPARATION", "axis 1: see SEPARATION [lambda/D]")
     h["CTYPE2"] = ("MAGNITUDE", "axis 2: guide-star V, see MAGNITUDES")
     h["WAVELEN"] = (float(cmap.wavelength_m), "[m] wavelength defining lambda/D")
@@ -60,9 +79,9 @@ def to_fits(cmap: ContrastMap, path) -> Path:
     except TypeError as exc:  # pragma: no cover - default=str handles most objects
         raise InputError(f"ContrastMap.metadata is not JSON serialisable: {exc}") from None
     h["METAJSON"] = meta  # long strings continue over CONTINUE cards
-    sep_cols = [fits.Column(name=n, format="D", unit=u or None,
+    sep_cols = [fits.Column(name=n, format="D",
                             array=np.asarray(getattr(cmap, n), dtype=np.float64))
-                for n, u in _SEP_COLUMNS]
+                for n, _ in _SEP_COLUMNS]
     if cmap.sky_throughput is not None:
         sep_cols.append(fits.Column(name="sky_throughput", format="D",
                                     array=np.asarray(cmap.sky_throughput, dtype=np.float64)))
@@ -77,6 +96,9 @@ def to_fits(cmap: ContrastMap, path) -> Path:
         h["COLLAREA"] = (float(cmap.collecting_area_m2), "[m^2] pupil collecting area")
     h["PUPILID"] = (str(cmap.pupil_id), "pupil of the coronagraph model")
     sep = fits.BinTableHDU.from_columns(sep_cols, name="SEPARATION")
+    comments = dict(_SEP_COLUMNS, sky_throughput="throughput of a uniform sky background")
+    for i, col in enumerate(sep.columns, start=1):
+        sep.header[f"TTYPE{i}"] = (col.name, comments[col.name])
     mag_cols = [fits.Column(name="magnitude", format="D", unit="mag",
                             array=np.asarray(cmap.magnitudes, dtype=np.float64))]
     dhm = getattr(cmap, "dark_hole_mean", None)
@@ -87,9 +109,14 @@ def to_fits(cmap: ContrastMap, path) -> Path:
     if sdhm is not None:
         h["STATDHM"] = (float(sdhm), "dark-hole mean of |E0|^2")
     mag = fits.BinTableHDU.from_columns(mag_cols, name="MAGNITUDES")
+    mag.header["TTYPE1"] = ("magnitude", "guide-star V magnitude")
+    if dhm is not None:
+        mag.header["TTYPE2"] = ("dark_hole_mean", "dark-hole mean normalised intensity")
+    stamp_header(h, provenance)
+    hdus = [prim, sep, mag] + ([config_hdu(config)] if config is not None else [])
     path = Path(path)
     with atomic_path(path) as tmp:
-        fits.HDUList([prim, sep, mag]).writeto(tmp, overwrite=True)
+        fits.HDUList(hdus).writeto(tmp, overwrite=True)
     return path
 
 
@@ -109,11 +136,12 @@ def from_fits(path) -> ContrastMap:
             raw = np.array(hdul[0].data, dtype=np.float64)
             sep_tab = hdul["SEPARATION"].data
             cols = {}
-            for name, unit in _SEP_COLUMNS:
+            for name, _ in _SEP_COLUMNS:
                 col = hdul["SEPARATION"].columns[name]
-                if (col.unit or "") != unit:
+                allowed = _LEGACY_UNITS.get(name, {""})
+                if (col.unit or "") not in allowed:
                     raise InputError(f"{str(path)!r}: column {name} has unit {col.unit!r}, "
-                                     f"expected {unit!r}")
+                                     f"expected none (dimensionless)")
                 cols[name] = np.array(sep_tab[name], dtype=np.float64)
             sep_names = hdul["SEPARATION"].columns.names
             if "sky_throughput" in sep_names:
@@ -148,7 +176,7 @@ def from_fits(path) -> ContrastMap:
         raise
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(f"cannot read contrast map {str(path)!r}: {exc}") from None
-    meta.setdefault("file_version", h.get("YAO_VERS", "unknown"))
+    meta.setdefault("file_version", h.get("YAOVERS", h.get("YAO_VERS", "unknown")))
     return ContrastMap(separation_lod=cols["separation_lod"], magnitudes=mags,
                        raw_contrast=raw, static_contrast=cols["static_contrast"],
                        core_throughput=cols["core_throughput"],

@@ -73,15 +73,28 @@ def load_apodizer(path, n_pixels: int) -> np.ndarray:
     return np.clip(out, 0.0, 1.0)
 
 
-def write_apodizer(path, apodizer: np.ndarray, header: dict | None = None) -> Path:
-    """Write an apodizer FITS atomically (float32 primary HDU, header cards from dict)."""
+def write_apodizer(path, apodizer: np.ndarray, header: dict | None = None, *,
+                   config=None, provenance: dict | None = None) -> Path:
+    """Write an apodizer FITS atomically.
+
+    Float32 primary HDU (amplitude transmission, BUNIT = '' dimensionless), ``HIERARCH``
+    header cards from ``header``, DATE / ORIGIN / YAOVERS and the ``provenance`` cards
+    (:func:`yieldao._fitsmeta.stamp_header`), and with ``config`` (a
+    :class:`~yieldao.defaults.Config` or TOML text) a ``CONFIG`` extension holding it;
+    :func:`load_apodizer` reads the primary image and ignores the rest.
+    """
     from astropy.io import fits
+
+    from .._fitsmeta import config_hdu, stamp_header
     hdu = fits.PrimaryHDU(np.asarray(apodizer, np.float32))
+    hdu.header["BUNIT"] = ("", "amplitude transmission")
     for k, v in (header or {}).items():
         hdu.header["HIERARCH " + k] = v
+    stamp_header(hdu.header, provenance)
+    hdul = fits.HDUList([hdu] + ([config_hdu(config)] if config is not None else []))
     path = Path(path)
     with atomic_path(path) as tmp:
-        hdu.writeto(tmp, overwrite=True)
+        hdul.writeto(tmp, overwrite=True)
     return path
 
 

@@ -105,7 +105,8 @@ def run(args, config) -> int:
     if args.design:
         design = design_apodizer(trans, params, block=params.design_block)
         apod = design.apodizer
-        write_apodizer(out / "apodizer.fits", apod)
+        write_apodizer(out / "apodizer.fits", apod, config=config,
+                       provenance=_provenance(args, len(modes)))
         record = {k: v for k, v in vars(design).items() if k != "apodizer"}
         atomic_write_bytes(out / "apodizer_design.json",
                            (json.dumps(record, indent=1) + "\n").encode())
@@ -123,11 +124,26 @@ def run(args, config) -> int:
         meta.update(apodizer=str(args.apodizer))
     sens = compute_sensitivity(pupil, modes, apod, params, cache_dir=args.cache,
                                label=f"APLC {series}".strip(), metadata=meta)
-    sens.to_fits(out / "sensitivity.fits")
+    sens.to_fits(out / "sensitivity.fits", config=config,
+                 provenance=_provenance(args, len(modes)))
     _write_tables(sens, coeffs, series, out, params, meta.get("apodizer"))
     plot_sensitivity(sens, out)
     print(f"static dark-hole contrast {sens.static_contrast():.3g}; wrote {out}")
     return 0
+
+
+def _provenance(args, n_modes: int) -> dict:
+    """FITS provenance cards of the inputs: the modes file (MODNAME/MODSHA) or the
+    synthetic series and seed, a user apodizer file (APONAME/APOSHA), the modes kept."""
+    from .._fitsmeta import file_provenance
+    if args.modes:
+        prov = file_provenance(Path(args.modes) / "modes.fits", "MOD")
+    else:
+        prov = {"SRCNAME": str(args.series), "SRCSEED": int(args.seed)}
+    if not args.design and args.apodizer != "default":
+        prov.update(file_provenance(args.apodizer, "APO"))
+    prov["NMODES"] = int(n_modes)
+    return prov
 
 
 def _write_tables(sens, coeffs, series, out: Path, params=None, apodizer=None) -> None:

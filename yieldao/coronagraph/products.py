@@ -244,9 +244,17 @@ class ContrastSensitivity:
         return replace(self, de_per_m=self.de_per_m[:n_modes])
 
     # ------------------------------------------------------------------ FITS
-    def to_fits(self, path) -> Path:
-        """Write the product to a FITS file atomically (layout in :meth:`from_fits`)."""
+    def to_fits(self, path, *, config=None, provenance: dict | None = None) -> Path:
+        """Write the product to a FITS file atomically (layout in :meth:`from_fits`).
+
+        The primary header also carries DATE, ORIGIN, YAOVERS and the ``provenance``
+        cards (e.g. ``MODSHA``: SHA-256 of the modes file); ``config`` (a
+        :class:`~yieldao.defaults.Config` or TOML text) is recorded in a ``CONFIG``
+        extension (:func:`yieldao._fitsmeta.read_fits_config`).
+        """
         from astropy.io import fits
+
+        from .._fitsmeta import config_hdu, stamp_header
         prim = fits.PrimaryHDU()
         h = prim.header
         h["FORMAT"] = FITS_FORMAT
@@ -276,11 +284,19 @@ class ContrastSensitivity:
                     + ([fits.Column("sky_throughput", "D", array=self.sky_throughput)]
                        if self.sky_throughput is not None else []),
                     name="THROUGHPUT")]
-        hdus[1].header["BUNIT"] = "m"
-        hdus[2].header["BUNIT"] = "lambda0/D"
+        hdus[1].header["BUNIT"] = ("m", "wavelengths")
+        # lambda0/D has no FITS unit string: a dimensionless angle ratio
+        hdus[2].header["BUNIT"] = ("", "[lambda0/D] pixel-centre coordinates")
+        for h3 in hdus[3:5]:
+            h3.header["BUNIT"] = ("", "field normalised to the unocculted peak")
         for h5 in hdus[5:7]:
-            h5.header["BUNIT"] = "1/m"
+            h5.header["BUNIT"] = ("m-1", "per metre RMS of modal coefficient")
             h5.header["COMMENT"] = "normalised field per metre RMS of modal coefficient"
+        hdus[-1].header["TTYPE1"] = ("separation_lod", "[lambda0/D] angular separation")
+        hdus[-1].header["TTYPE3"] = ("core_area_lod2", "[(lambda0/D)^2] aperture area")
+        stamp_header(h, provenance)
+        if config is not None:
+            hdus.append(config_hdu(config))
         path = Path(path)
         with atomic_path(path) as tmp:
             fits.HDUList(hdus).writeto(tmp, overwrite=True)
@@ -292,7 +308,8 @@ class ContrastSensitivity:
 
         Layout (extension names): WAVELEN (n_wl,) [m]; IMAGELOD (M,) [lambda0/D];
         E0_RE, E0_IM (n_wl, M, M); DE_RE, DE_IM (n_modes, n_wl, M, M) [1/m]; DARKHOLE
-        (M, M) 0/1 (optional: 3.5-12 lambda0/D if absent); THROUGHPUT table (optional).
+        (M, M) 0/1 (optional: 3.5-12 lambda0/D if absent); THROUGHPUT table (optional);
+        CONFIG table (optional, the configuration TOML; not needed to read).
         Primary header: LAMBDA0 [m], DIAM [m] (optional). FALCO or PROPER users can write
         their E0 and dE cubes in this layout.
         """

@@ -53,15 +53,21 @@ def run(args, config) -> int:
         table.to_csv(tmp, index=False, float_format="%.6g")
     provenance = {"SRCNAME": str(args.series)}
     if args.series not in ("A", "B", "C", "random"):
-        from .._io import file_sha256
-        provenance["SRCSHA"] = file_sha256(args.series)
-    write_modes_fits(basis, out / "modes.fits", provenance)
+        from .._fitsmeta import file_provenance
+        provenance.update(file_provenance(args.series, "SRC"))
+    else:
+        provenance["SRCSEED"] = int(args.seed)
+    if args.rate is not None:
+        provenance["SRCRATE"] = float(args.rate)         # [Hz] given on the command line
+    if args.highpass_hz is not None:
+        provenance["HPASSHZ"] = float(args.highpass_hz)  # [Hz] given on the command line
+    write_modes_fits(basis, out / "modes.fits", provenance, config=config)
     write_psd_csv(psd, out / "psd.csv")
     plot_modes(basis, out / "modes.png")
     plot_psds(psd, out / "psd.png")
     if args.write_series:
         from .series import write_opd_fits
-        write_opd_fits(series, out / "series.fits")
+        write_opd_fits(series, out / "series.fits", config=config, provenance=provenance)
     print(f"series {series.name}: {series.n_frames} frames at {series.sample_rate_hz:g} Hz, "
           f"total RMS {series.rms_m() * 1e12:.2f} pm")
     print(table.head(10).to_string(index=False, float_format=lambda v: f"{v:.3g}"))

@@ -2,7 +2,8 @@
 
 ``modes.fits``: primary HDU = modes (n_modes, N, N) float64, dimensionless, orthonormal over
 the pupil; extensions ``MASK`` (uint8), ``COEFFS`` (n_modes, n_frames) [m], ``SVALS`` (binary
-table: singular_value, variance_fraction); header DT [s], TOTVAR [m^2], SERIES.
+table: singular_value [m], variance_fraction); header DT [s], TOTVAR [m^2], SERIES, DATE,
+YAOVERS and provenance; ``CONFIG`` table (the configuration TOML) when given one.
 ``psd.csv``: column ``freq_hz`` then ``mode_1`` ... in m^2/Hz (one-sided), with a comment
 header giving the sample rate and the estimator.
 """
@@ -20,31 +21,33 @@ from .products import ModalBasis, ModalPSD
 __all__ = ["write_modes_fits", "read_modes_fits", "write_psd_csv", "read_psd_csv"]
 
 
-def write_modes_fits(basis: ModalBasis, path, provenance: dict | None = None) -> Path:
+def write_modes_fits(basis: ModalBasis, path, provenance: dict | None = None, *,
+                     config=None) -> Path:
     """Write ``modes.fits``; ``provenance`` adds header cards (e.g. ``SRCSHA``: SHA-256
-    of the input cube); DATE (UTC) and CREATOR (package version) are always written."""
-    import datetime
-
+    of the input cube); DATE (UTC), ORIGIN, YAOVERS and CREATOR (package version) are
+    always written, and ``config`` (a :class:`~yieldao.defaults.Config` or TOML text)
+    goes to a ``CONFIG`` extension (:func:`yieldao._fitsmeta.read_fits_config`)."""
     from astropy.io import fits
 
     from .. import __version__
+    from .._fitsmeta import config_hdu, stamp_header
     hdr = fits.Header()
-    hdr["DATE"] = (datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S"),
-                   "UTC file creation")
     hdr["BUNIT"] = ("", "modes are dimensionless; coefficients in m")
     hdr["DT"] = (float(basis.sample_interval_s), "[s] time between frames")
     hdr["TOTVAR"] = (float(basis.total_variance_m2), "[m^2] total OPD variance of the series")
     hdr["SERIES"] = basis.name
     hdr["NORM"] = ("mean over pupil of Z_i Z_j = delta_ij", "paper eq. orthonormalbasis")
     hdr["CREATOR"] = f"yieldao {__version__}"
-    for key, value in (provenance or {}).items():
-        hdr[f"HIERARCH {key}" if len(key) > 8 else key] = value
+    stamp_header(hdr, provenance)
     svals = fits.BinTableHDU.from_columns([
-        fits.Column("singular_value", "D", array=basis.singular_values),
+        fits.Column("singular_value", "D", unit="m", array=basis.singular_values),
         fits.Column("variance_fraction", "D", array=basis.variance_fraction)], name="SVALS")
+    coeffs = fits.ImageHDU(basis.coefficients_m, name="COEFFS")
+    coeffs.header["BUNIT"] = ("m", "modal coefficients (n_modes, n_frames)")
     hdul = fits.HDUList([fits.PrimaryHDU(basis.modes, header=hdr),
                          fits.ImageHDU(basis.mask.astype(np.uint8), name="MASK"),
-                         fits.ImageHDU(basis.coefficients_m, name="COEFFS"), svals])
+                         coeffs, svals]
+                        + ([config_hdu(config)] if config is not None else []))
     path = Path(path)
     with atomic_path(path) as tmp:
         hdul.writeto(tmp, overwrite=True)

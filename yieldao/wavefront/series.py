@@ -248,11 +248,18 @@ def load_opd_series(path, *, sample_rate_hz: float | None = None, time_axis: str
                      metadata={"source": str(path), "highpass_hz": float(highpass_hz)})
 
 
-def write_opd_fits(series: OPDSeries, path, overwrite: bool = True) -> Path:
-    """Write a series as a FITS cube that :func:`load_opd_series` reads back exactly."""
+def write_opd_fits(series: OPDSeries, path, overwrite: bool = True, *, config=None,
+                   provenance: dict | None = None) -> Path:
+    """Write a series as a FITS cube that :func:`load_opd_series` reads back exactly.
+
+    The primary header also carries DATE, ORIGIN, YAOVERS and the ``provenance`` cards;
+    ``config`` (a :class:`~yieldao.defaults.Config` or TOML text) goes to a ``CONFIG``
+    extension (:func:`yieldao._fitsmeta.read_fits_config`).
+    """
     from astropy.io import fits
 
     from .. import __version__
+    from .._fitsmeta import config_hdu, stamp_header
 
     path = Path(path)
     if path.exists() and not overwrite:
@@ -267,8 +274,10 @@ def write_opd_fits(series: OPDSeries, path, overwrite: bool = True) -> Path:
     for k, v in list(series.metadata.items())[:40]:
         if isinstance(v, (int, float, str, bool)) and len(str(k)) <= 60:
             hdr[f"HIERARCH YIELDAO {str(k).upper()}"] = v
+    stamp_header(hdr, provenance)
     primary = fits.PrimaryHDU(np.asarray(series.opd_m, dtype=np.float32), header=hdr)
     mask_hdu = fits.ImageHDU(series.mask.astype(np.uint8), name="MASK")
+    extra = [config_hdu(config)] if config is not None else []
     with atomic_path(path) as tmp:
-        fits.HDUList([primary, mask_hdu]).writeto(tmp, overwrite=True)
+        fits.HDUList([primary, mask_hdu] + extra).writeto(tmp, overwrite=True)
     return path
