@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from yieldao.ao.bound import (folded_spectrum, intra_frame_variance, minimum_variance_bound,
-                              prediction_error, sampled_data_residual)
+                              prediction_error, sampled_data_residual,
+                              sampled_data_residual_parts)
 from yieldao.ao.model import modal_residuals
 from yieldao.defaults import LoopParams
 from yieldao.errors import InputError
@@ -120,3 +121,29 @@ def test_bound_needs_an_integer_delay():
                                delay_frames=0.5)
     with pytest.raises(InputError):
         modal_residuals(psd, [0.0], 1000.0, "bound", loop=LoopParams(pure_delay_frames=0.5))
+
+
+def test_sampled_data_residual_parts_add_up_and_the_open_loop_keeps_the_variance():
+    """The one home of the sampled-data closed form (issue 14): total = intra-frame +
+    disturbance + noise; open loop: intra-frame + frame-mean variance = the PSD's
+    variance; a closed loop removes most of a slow disturbance's frame-mean part."""
+    f = np.linspace(0.0, 200.0, 8001)
+    p = np.vstack([1e-24 / (1.0 + (f / 2.0) ** 2),
+                   1e-24 / (1.0 + (f / 2.0) ** 2) + 4e-24 * np.exp(-0.5 * ((f - 16.5) / 0.4) ** 2)])
+    noise = np.array([[2e-28, 5e-28]])
+    for a, b in (([0.4], [1.0]), ([0.5, -0.2, 0.05], [1.1, -0.15])):
+        aa = np.broadcast_to(np.asarray(a, float), (1, 2, len(a)))
+        bb = np.broadcast_to(np.asarray(b, float), (1, 2, len(b)))
+        parts = sampled_data_residual_parts(f, p, 1000.0, aa, bb, noise, 1.0)
+        np.testing.assert_allclose(parts["total"], parts["intra_frame"]
+                                   + parts["disturbance"] + parts["noise"], rtol=1e-12)
+        np.testing.assert_allclose(sampled_data_residual(f, p, 1000.0, aa, bb, noise, 1.0),
+                                   parts["total"], rtol=0)
+    openl = sampled_data_residual_parts(f, p, 1000.0, np.zeros((1, 2, 1)), np.zeros((1, 2, 1)),
+                                        noise, 1.0)
+    var = np.trapezoid(p, f, axis=-1)
+    np.testing.assert_allclose(openl["intra_frame"][0] + openl["disturbance"][0], var, rtol=2e-3)
+    assert np.all(openl["noise"] == 0)
+    integ = sampled_data_residual_parts(f, p, 1000.0, np.full((1, 2, 1), 0.5),
+                                        np.ones((1, 2, 1)), noise, 1.0)
+    assert np.all(integ["disturbance"] < 0.2 * openl["disturbance"])

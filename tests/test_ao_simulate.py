@@ -11,6 +11,7 @@ import pytest
 
 from yieldao.ao import modal_residuals
 from yieldao.ao import simulate as S
+from yieldao.ao.bound import sampled_data_residual_parts
 from yieldao.ao.optimize import evaluation_grid, transfer_integrals
 from yieldao.errors import InputError
 from yieldao.wavefront import generate_series, modal_psd, pca_decompose
@@ -105,10 +106,13 @@ def test_noise_only_loop_matches_discrete_closed_form():
     r = S.simulate_loop(np.zeros((3, nf * 2)), 1000.0, g[:, None], np.ones((3, 1)), nz,
                         oversampling=2)
     np.testing.assert_allclose(r.residual_variance_m2, expected, rtol=0.02)
-    f = np.linspace(0, 500, 11)
-    closed = S.sampled_residual_variance(f, np.zeros((3, f.size)), 1000.0, g[:, None],
-                                         np.ones((3, 1)), np.full(3, 2 * sigma2 / 1000.0))
-    np.testing.assert_allclose(closed["noise"], expected, rtol=1e-3)
+    # the folded-spectrum quadrature integrates |T|^2 on the given grid: a fine one here
+    # (the pipeline's evaluation grid has >= 600 points up to the loop Nyquist)
+    f = np.linspace(0, 500, 20001)
+    closed = sampled_data_residual_parts(f, np.zeros((3, f.size)), 1000.0, g[None, :, None],
+                                         np.ones((1, 3, 1)),
+                                         np.full((1, 3), 2 * sigma2 / 1000.0))
+    np.testing.assert_allclose(closed["noise"][0], expected, rtol=1e-3)
 
 
 def test_simulation_matches_exact_sampled_closed_form(psd_b):
@@ -145,10 +149,10 @@ def test_hybrid_model_bias_is_the_held_command(psd_b):
     # the intra-frame term alone: a disturbance far below the loop rate is not affected
     f = np.linspace(0, 500, 20001)
     p = 1e-20 * np.exp(-0.5 * ((f - 1.0) / 0.2) ** 2)[None]
-    parts = S.sampled_residual_variance(f, p, 1000.0, [[0.4]], [[1.0]], [0.0])
+    parts = sampled_data_residual_parts(f, p, 1000.0, [[[0.4]]], [[[1.0]]], [[0.0]])
     var = np.trapezoid(p[0], f)
     # (1 - sinc^2(pi f T)) ~ (pi f T)^2 / 3 of the variance is intra-frame
-    assert parts["intra_frame"][0] == pytest.approx(var * (np.pi * 1e-3) ** 2 / 3 * 1.04,
+    assert parts["intra_frame"][0, 0] == pytest.approx(var * (np.pi * 1e-3) ** 2 / 3 * 1.04,
                                                     rel=0.05)
 
 

@@ -31,6 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from . import __version__
+from ._io import file_sha256
+from .config import config_to_toml
+from .defaults import Config
 
 __all__ = ["CONFIG_EXTNAME", "config_hdu", "config_text", "file_provenance", "fits_date",
            "read_fits_config", "stamp_header"]
@@ -71,7 +75,6 @@ def stamp_header(header, provenance: dict | None = None):
     -------
     The same header.
     """
-    from . import __version__
     header["DATE"] = (fits_date(), "UTC date and time the file was written")
     header["ORIGIN"] = ("yieldao", "software that wrote the file")
     header["YAOVERS"] = (str(__version__), "yieldao version that wrote the file")
@@ -112,7 +115,6 @@ def file_provenance(path, prefix: str = "SRC") -> dict:
 
     ``prefix`` is at most 4 characters, so both keys are standard 8-character keywords.
     """
-    from ._io import file_sha256
     if not re.match(r"^[A-Z0-9_]{1,4}$", prefix):
         raise InputError(f"provenance prefix {prefix!r} must be 1-4 of A-Z, 0-9, _")
     return {f"{prefix}NAME": str(path), f"{prefix}SHA": file_sha256(path)}
@@ -121,8 +123,6 @@ def file_provenance(path, prefix: str = "SRC") -> dict:
 def config_text(config) -> str:
     """The TOML text of a configuration (a :class:`~yieldao.defaults.Config` or a TOML
     string), checked to survive a FITS ASCII table exactly."""
-    from .config import config_to_toml
-    from .defaults import Config
     if isinstance(config, Config):
         text = config_to_toml(config)
     elif isinstance(config, str):

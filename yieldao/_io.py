@@ -19,6 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from . import __version__
+from .errors import InputError
+
 __all__ = ["atomic_path", "atomic_write_bytes", "content_key", "file_sha256",
            "payload_checksum", "check_output_dir", "NpzCache"]
 
@@ -73,7 +76,7 @@ def _canonical(obj):
 def content_key(*parts, version: str | None = None) -> str:
     """SHA-256 hex digest of the parts (arrays, dataclasses, dicts, scalars) and version."""
     if version is None:
-        from . import __version__ as version
+        version = __version__
     payload = json.dumps({"version": version, "parts": _canonical(list(parts))},
                          sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()
@@ -92,7 +95,6 @@ def file_sha256(path: str | Path) -> str:
     digest computed earlier in this process is reused; any change re-hashes the content,
     so a file edited in place gets a new key even when its name is the same.
     """
-    from .errors import InputError
     path = Path(path)
     try:
         st = path.stat()
@@ -130,7 +132,6 @@ def check_output_dir(path: str | Path, option: str = "--out") -> Path:
     :class:`~yieldao.errors.InputError` naming the option otherwise (a file in the way,
     a read-only folder).
     """
-    from .errors import InputError
     path = Path(path)
     base = next((q for q in (path, *path.absolute().parents) if q.exists()), None)
     if base is None or not base.is_dir():

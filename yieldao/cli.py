@@ -20,6 +20,7 @@ import sys
 from . import __version__
 from .config import config_to_toml, load_config
 from .errors import InputError
+from ._io import check_output_dir
 
 #: Stage command modules in data-flow order.
 STAGE_MODULES = (
@@ -75,11 +76,7 @@ _NEGATIVE_VALUE = re.compile(r"^-\d+(\.\d*)?([:,][-\d.:,]*)?$|^-\.\d+$")
 
 def _stage_modules():
     for name in STAGE_MODULES:
-        try:
-            yield importlib.import_module(name)
-        except ModuleNotFoundError as exc:  # a stage that has not landed yet
-            if exc.name is None or not name.startswith(exc.name):
-                raise
+        yield importlib.import_module(name)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -121,7 +118,6 @@ def main(argv=None) -> int:
     try:
         cfg = load_config(args.config, args.overrides)
         if getattr(args, "out", None):
-            from ._io import check_output_dir
             check_output_dir(args.out)
         return int(args._run(args, cfg) or 0)
     except KeyboardInterrupt:

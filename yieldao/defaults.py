@@ -36,6 +36,14 @@ SECONDS_PER_YEAR = 365.25 * 86400.0
 SECONDS_PER_DAY = 86400.0
 
 PM = 1e-12  # metres per picometre
+#: LUVOIR-A circumscribed and inscribed pupil diameters [m] (Table 2).
+LUVOIR_A_DIAMETER_M = 15.0
+LUVOIR_A_INSCRIBED_M = 13.5
+#: Photon flux density of a V = 0 (Vega) star [ph m^-2 s^-1 nm^-1] ([P22] Table 2).
+VEGA_PHOTON_FLUX_PH_M2_S_NM = 1.0e8
+#: Dark-hole inner and outer working angles [lambda/D] ([P22] section 4.2: 3.5-12).
+DARK_HOLE_IWA_LOD = 3.5
+DARK_HOLE_OWA_LOD = 12.0
 NM = 1e-9   # metres per nanometre
 
 # --------------------------------------------------------------------------- Table 1
@@ -76,8 +84,8 @@ def table1_rows(series: str):
 class TelescopeParams:
     """LUVOIR-A telescope [L19] and the photometric assumptions of [P22] Table 2."""
 
-    circumscribed_diameter_m: float = 15.0
-    inscribed_diameter_m: float = 13.5
+    circumscribed_diameter_m: float = LUVOIR_A_DIAMETER_M
+    inscribed_diameter_m: float = LUVOIR_A_INSCRIBED_M
     #: Diameter used for WFS photometry in [P22] Table 2 (between inscribed and circumscribed).
     photometric_diameter_m: float = 14.0
     segment_flat_to_flat_m: float = 1.2225
@@ -96,7 +104,7 @@ class WFSParams:
     bandwidth_fraction: float = 0.20
     read_noise_e: float = 1.0
     #: Photon flux of a V = 0 (Vega) star [ph m^-2 s^-1 nm^-1] [P22] Table 2.
-    vega_photon_flux_ph_m2_s_nm: float = 1.0e8
+    vega_photon_flux_ph_m2_s_nm: float = VEGA_PHOTON_FLUX_PH_M2_S_NM
     pixels_across_pupil: int = 64
     pixels_sweep: tuple = (8, 16, 32, 64, 128)
     #: ZWFS sensitivity in Guyon's (2005) convention sigma_phi = beta / sqrt(N_ph);
@@ -186,8 +194,8 @@ class CoronagraphParams:
     #: Diameter the Lyot-stop fractions refer to [m]: the inscribed diameter, as in the
     #: STScI LUVOIR-A APLC designs (aplc-optimization, ``lyot_ref_diam = 13.5``).
     lyot_reference_diameter_m: float = 13.5
-    dark_hole_inner_lod: float = 3.5
-    dark_hole_outer_lod: float = 12.0
+    dark_hole_inner_lod: float = DARK_HOLE_IWA_LOD
+    dark_hole_outer_lod: float = DARK_HOLE_OWA_LOD
     # --- compact-model numerics (paper silent; choices documented in yieldao.coronagraph.aplc)
     #: Science-image sampling [px per lambda0/D] and half-width [lambda0/D] (covers the 12
     #: lambda/D OWA with margin; 3 px per lambda/D > Nyquist for intensities).
@@ -266,9 +274,9 @@ class YieldParams:
     zodi_mag_arcsec2: float = 23.0
     exozodi_zodis: float = 3.0
     n_planets_per_star: int = 10_000
-    telescope_diameter_m: float = 15.0
-    iwa_lod: float = 3.5
-    owa_lod: float = 12.0
+    telescope_diameter_m: float = LUVOIR_A_DIAMETER_M
+    iwa_lod: float = DARK_HOLE_IWA_LOD
+    owa_lod: float = DARK_HOLE_OWA_LOD
     # --- yield engine (yieldao.yields); [S14] sec. 2-3, [S19] Table 3 unless stated
     #: Photon collecting area [m^2]. None (default) = the contrast map's, i.e. of the pupil
     #: its coronagraph model propagated (~153 m^2 for the strut-free LUVOIR-A pupil);
@@ -280,7 +288,7 @@ class YieldParams:
     #: (an explicit override, e.g. for the AYO ladder study; CLI --allow-map-mismatch).
     allow_map_mismatch: bool = False
     #: Photon flux density of a V = 0 star at 550 nm [ph m^-2 s^-1 nm^-1] ([P22] Table 2).
-    vega_photon_flux_ph_m2_s_nm: float = 1.0e8
+    vega_photon_flux_ph_m2_s_nm: float = VEGA_PHOTON_FLUX_PH_M2_S_NM
     #: End-to-end optical throughput excluding the coronagraph core throughput and QE
     #: (LUVOIR-A ECLIPS-like coatings, [L19]).
     optics_throughput: float = 0.35

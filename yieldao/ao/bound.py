@@ -1,7 +1,7 @@
 """Minimum-variance bound of any linear controller per mode, exact sampled-data model.
 
 Beyond the paper (issue 11): the paper optimises a 1- or 5-parameter controller (eqs.
-``optimize_SI``, ``optimize_PC``); how far those are from the *best possible* linear
+8 (``optimize_SI``), 9 (``optimize_PC``)); how far those are from the *best possible* linear
 controller on the same PSDs, sensor noise and loop timing is measured here.
 
 Sampled-data model (the one of :mod:`yieldao.ao.stability`, integer pure delay ``n``):
@@ -9,7 +9,7 @@ Sampled-data model (the one of :mod:`yieldao.ao.stability`, integer pure delay `
 * the WFS integrates over frame k and returns the frame average ``y_k`` of the modal
   coefficient (minus the correction) plus white noise of variance
   ``sigma_n^2 = N rate / 2`` (``N`` the flat one-sided noise PSD of
-  :func:`yieldao.ao.wfs.modal_noise_psd`, paper eq. ``Pixel_PSD_noise``);
+  :func:`yieldao.ao.wfs.modal_noise_psd`, paper eq. 32 (``Pixel_PSD_noise``));
 * the command computed from frames ``<= k - d`` (``d = 1 + n``; one frame of delay ->
   ``d = 2``) is held over frame k by the DAC (zero-order hold), on the WFS frame grid.
 
@@ -49,12 +49,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..defaults import LoopParams
 from ..errors import InputError, check_integer, check_positive
 from .optimize import _trapezoid_weights as _weights, evaluation_grid
+from .stability import is_stable
 
 __all__ = ["folded_spectrum", "intra_frame_variance", "prediction_error",
-           "sampled_data_residual", "minimum_variance_bound", "BoundResult"]
+           "sampled_data_residual", "sampled_data_residual_parts", "minimum_variance_bound",
+           "BoundResult"]
 
 
 
@@ -168,14 +169,25 @@ def _sampled_inputs(freq_hz, psd_m2_per_hz, rate_hz, noise_psd_m2_per_hz, delay_
     return d, noise, nu, w, p_y, intra_frame_variance(f, p, rate_hz)
 
 
-def sampled_data_residual(freq_hz, psd_m2_per_hz, rate_hz: float, a, b, noise_psd_m2_per_hz,
-                          delay_frames: float = 1.0, extrapolation: str = "zero"):
-    """Residual variance of controllers ``(a, b)`` in the exact sampled-data model [m^2].
+def sampled_data_residual_parts(freq_hz, psd_m2_per_hz, rate_hz: float, a, b,
+                                noise_psd_m2_per_hz, delay_frames: float = 1.0,
+                                extrapolation: str = "zero") -> dict:
+    """Residual variance of controllers ``(a, b)`` in the exact sampled-data model [m^2],
+    split into its three parts -- the one home of this formula (the bound's reference
+    and the closed form the time-domain simulator of :mod:`yieldao.ao.simulate` must
+    reproduce).
 
-    ``e = S y - T n`` with ``S = B / (B + z^-d A)``, ``T = z^-d A / (B + z^-d A)`` on the
-    folded spectrum of the frame averages, plus the intra-frame variance (module notes).
-    An independent evaluation of the same controllers as the paper's hybrid model of
-    :func:`yieldao.ao.optimize.residual_variance` (it keeps aliasing and DAC imaging).
+    For an integer delay the command is held over each frame and the loop seen by the
+    controller is discrete, ``ubar = z^-d C (ybar - ubar + n)`` (``d = 1 + delay``). With
+    ``w = wbar + (w - wbar)`` inside each frame::
+
+        <r^2> = [<w^2> - <wbar^2>]                 intra-frame (never seen by the WFS)
+                + int |S|^2 S_wbar                  sampled rejection, with aliasing
+                + N int |T|^2                       noise
+
+    ``S = B / (B + z^-d A)``, ``T = z^-d A / (B + z^-d A)`` on the folded spectrum of the
+    frame averages (:func:`folded_spectrum`). It keeps the aliasing and the DAC hold that
+    the paper's hybrid model (:func:`yieldao.ao.optimize.residual_variance`) approximates.
 
     Parameters
     ----------
@@ -186,9 +198,9 @@ def sampled_data_residual(freq_hz, psd_m2_per_hz, rate_hz: float, a, b, noise_ps
 
     Returns
     -------
-    (n_mag, n_modes) residual variance; inf where the sampled-data loop is unstable.
+    dict of (n_mag, n_modes) arrays ``total`` (inf where the sampled-data loop is
+    unstable), ``disturbance``, ``noise`` and ``intra_frame``.
     """
-    from .stability import is_stable
     d, noise, nu, w, p_y, intra = _sampled_inputs(freq_hz, psd_m2_per_hz, rate_hz,
                                                   noise_psd_m2_per_hz, delay_frames,
                                                   extrapolation)
@@ -207,11 +219,24 @@ def sampled_data_residual(freq_hz, psd_m2_per_hz, rate_hz: float, a, b, noise_ps
         t2 = np.abs(P * A / char) ** 2
     s2 = np.where(open_[..., None], 1.0, s2)
     t2 = np.where(open_[..., None], 0.0, t2)
+    s2 = np.where(np.isfinite(s2), s2, 0.0)     # integrator pole at nu = 0: S(0) = 0
     sig_n = noise * rate_hz / 2.0
-    var = 2.0 * ((s2 * p_y[None]) @ w) + 2.0 * (t2 @ w) * sig_n + intra[None]
+    dist = 2.0 * ((s2 * p_y[None]) @ w)
+    noise_part = 2.0 * (t2 @ w) * sig_n
+    intra = np.broadcast_to(intra[None], dist.shape)
+    var = dist + noise_part + intra
     stable = is_stable(a.reshape(-1, a.shape[-1]), b.reshape(-1, b.shape[-1]),
                        delay_frames).reshape(n_mag, n_modes) | open_
-    return np.where(stable & np.isfinite(var), var, np.inf)
+    return {"total": np.where(stable & np.isfinite(var), var, np.inf),
+            "disturbance": dist, "noise": noise_part, "intra_frame": intra.copy()}
+
+
+def sampled_data_residual(freq_hz, psd_m2_per_hz, rate_hz: float, a, b, noise_psd_m2_per_hz,
+                          delay_frames: float = 1.0, extrapolation: str = "zero"):
+    """(n_mag, n_modes) total of :func:`sampled_data_residual_parts` (inf where unstable)."""
+    return sampled_data_residual_parts(freq_hz, psd_m2_per_hz, rate_hz, a, b,
+                                       noise_psd_m2_per_hz, delay_frames,
+                                       extrapolation)["total"]
 
 
 def _integer_delay(delay_frames):

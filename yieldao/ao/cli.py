@@ -6,11 +6,17 @@ from pathlib import Path
 import numpy as np
 
 from ..defaults import CONTROLLED_MODES
+from ..coronagraph.apodizer import load_apodizer
 from ..errors import InputError
 from .model import modal_residuals, parse_magnitudes
 from .plots import (plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions,
                     plot_zonal_sensitivity)
 from .products import best_per_magnitude, write_residuals_csv
+from ..wavefront import read_modes_fits, read_psd_csv
+from ..wavefront import get_series, modal_psd, pca_decompose
+from ..pipeline.sensors import wfs_for
+from .._io import atomic_path
+from .model import residual_psd
 
 COMMAND = "ao"
 HELP = ("AO stage: per-mode integrator or predictive controller optimised against the "
@@ -57,26 +63,29 @@ def add_arguments(p):
     p.add_argument("--out", default="yieldao-out/ao", help="output folder")
 
 
-def _load_array(path):
-    """A user apodizer (``--apodizer FILE``): FITS primary data or ``.npy``."""
+def _load_array(path, n_pixels: int):
+    """A user apodizer (``--apodizer FILE``) on the modes' grid: FITS through
+    :func:`yieldao.coronagraph.apodizer.load_apodizer` (resampled, checked in [0, 1]);
+    ``.npy`` must already be on that grid."""
     path = Path(path)
+    if path.suffix.lower() in (".fits", ".fit"):
+        return load_apodizer(path, n_pixels)
     if not path.is_file():
         raise InputError(f"apodizer file {str(path)!r} does not exist")
-    if path.suffix.lower() in (".fits", ".fit"):
-        from astropy.io import fits
-        return np.asarray(fits.getdata(path), dtype=float)
-    return np.load(path, allow_pickle=False).astype(float)
+    arr = np.load(path, allow_pickle=False).astype(float)
+    if arr.shape != (n_pixels, n_pixels):
+        raise InputError(f"apodizer {str(path)!r} has shape {arr.shape}, the modes "
+                         f"({n_pixels}, {n_pixels}); give a FITS file to resample it")
+    return arr
 
 
 def _inputs(args, config):
     """(ModalPSD, ModalBasis or None, pupil transmission or None) from the CLI arguments."""
     if args.psd:
-        from ..wavefront import read_modes_fits, read_psd_csv
         psd = read_psd_csv(args.psd)
         basis = read_modes_fits(args.modes) if args.modes else None
         name = None
     else:
-        from ..wavefront import get_series, modal_psd, pca_decompose
         name = args.series or "B"
         series = get_series(name, config, seed=args.seed)
         n = args.n_modes or CONTROLLED_MODES.get(name, config.series.n_modes)
@@ -94,7 +103,6 @@ def _noise_model(args, basis, n_modes, n_pix, config):
     """The sensor through the pipeline's one constructor
     (:func:`yieldao.pipeline.sensors.wfs_for`); ``--apodizer`` picks the beam."""
     # the command is an entry point: it may compose stages through the pipeline
-    from ..pipeline.sensors import wfs_for
     kind = args.wfs or config.wfs.noise_model
     if args.wfs is None and kind == "zernike" and basis is None:
         kind = "ideal"     # the default model needs the modes; --psd alone -> ideal sensor
@@ -102,7 +110,8 @@ def _noise_model(args, basis, n_modes, n_pix, config):
         raise InputError("--wfs zernike needs the spatial modes: use --series or --modes")
     extra = {}
     if args.apodizer not in (None, "default"):
-        extra["apodizer"] = None if args.apodizer == "none" else _load_array(args.apodizer)
+        extra["apodizer"] = (None if args.apodizer == "none"
+                             else _load_array(args.apodizer, basis.mask.shape[-1]))
     return wfs_for(basis, n_pix, config, kind=kind, n_modes=n_modes, **extra)
 
 
@@ -110,8 +119,6 @@ def _write_residual_psd(path, psd, res, magnitude, loop):
     """One-sided PSDs before/after correction at the magnitude nearest ``magnitude``."""
     import pandas as pd
 
-    from .._io import atomic_path
-    from .model import residual_psd
     i = int(np.argmin(np.abs(res.magnitudes - magnitude)))
     f, before, after = residual_psd(psd, res, i, loop)
     cols = {"freq_hz": f}

@@ -38,6 +38,7 @@ from scipy.signal import ss2tf
 
 from ..defaults import LoopParams
 from .optimize import EvaluationGrid, _acceptable, _check_noise, transfer_integrals
+from ..errors import InputError
 
 __all__ = ["fit_disturbance_model", "kalman_controller", "optimize_lqg"]
 
@@ -193,7 +194,6 @@ def optimize_lqg(grid: EvaluationGrid, noise_psd_m2_per_hz, freq_hz, psd_m2_per_
     n_mag = noise.shape[0]
     T = grid.period_s
     if abs(loop.pure_delay_frames - round(loop.pure_delay_frames)) > 1e-9:
-        from ..errors import InputError
         raise InputError(f"LQG needs an integer pure delay, got {loop.pure_delay_frames}")
     gain, var_int = integrator
     cands = {}   # (mag, mode) -> list of (a, b)

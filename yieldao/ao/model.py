@@ -1,5 +1,5 @@
 """AO stage API: modal PSDs in, :class:`~yieldao.ao.products.ModalResiduals` out (paper
-section 4.1, eqs. ``PSDcorrection``, ``optimize_SI``, ``optimize_PC``, ``Mode_PSD_noise``)."""
+section 4.1, eqs. 3 (``PSDcorrection``), 8 (``optimize_SI``), 9 (``optimize_PC``), 37 (``Mode_PSD_noise``))."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -27,8 +27,8 @@ CONTROLLERS = ("integrator", "predictive", "lqg", "bound")
 @dataclass(frozen=True)
 class WFSNoiseModel:
     """One wavefront sensor: its noise propagation for a set of modes and its photometry
-    (app. ``sec:WFSphotonnoise``; paper eqs. 17-20 of the appendix, ``Covariance_matrix``,
-    ``Pixel_PSD_noise``, ``Mode_PSD_noise``).
+    (app. ``sec:WFSphotonnoise``; paper eqs. 36 (``Covariance_matrix``), 32
+    (``Pixel_PSD_noise``), 37 (``Mode_PSD_noise``)).
 
     Build it with :func:`ideal_wfs` or :func:`zernike_wfs` (the pipeline's
     :func:`yieldao.pipeline.sensors.wfs_for` picks the configured one and its apodizer).
@@ -89,8 +89,8 @@ def zernike_wfs(modes, mask, transmission, n_pix: int = 64, apodizer=None,
     g, neff = _wfs.zernike_interaction_matrix(
         modes, mask, transmission, n_pix, apodizer=apodizer,
         dot_diameter_lod=wfs.zernike_dot_diameter_lod, phase_shift_rad=wfs.zernike_phase_shift_rad)
-    prop = _wfs.noise_propagation(g)
-    return WFSNoiseModel(prop, neff, prop * neff / wfs.beta ** 2, int(n_pix), "zernike",
+    return WFSNoiseModel(_wfs.noise_propagation(g), neff,
+                         _wfs.noise_ratio_to_ideal(g, neff, wfs.beta), int(n_pix), "zernike",
                          telescope, wfs)
 
 
@@ -213,7 +213,7 @@ def controller_residuals(psd: ModalPSD, magnitudes, rate_hz: float, a, b,
                          noise_model: WFSNoiseModel | None = None,
                          loop: LoopParams = LoopParams(), telescope: TelescopeParams | None = None,
                          wfs: WFSParams | None = None, name: str = "user") -> ModalResiduals:
-    """Residuals of a user-given controller ``(a, b)`` (eq. ``Predictive_controller``).
+    """Residuals of a user-given controller ``(a, b)`` (eq. 27 (``Predictive_controller``)).
 
     ``a`` : (p + 1,), (n_modes, p + 1) or (n_mag, n_modes, p + 1); ``b`` likewise with q.
     The controller is checked first (:func:`yieldao.ao.stability.require_stable` with the
@@ -256,7 +256,7 @@ def best_rate_residuals(psd: ModalPSD, magnitudes, rates_hz=None, controller="in
 
 
 def residual_psd(psd: ModalPSD, res: ModalResiduals, i_mag: int, loop: LoopParams = LoopParams()):
-    """Residual one-sided PSDs ``|H|^2 PSD + |H_N|^2 N`` (eq. ``PSDcorrection``) at magnitude
+    """Residual one-sided PSDs ``|H|^2 PSD + |H_N|^2 N`` (eq. 3 (``PSDcorrection``)) at magnitude
     index ``i_mag``, on the full evaluation grid of that magnitude's rate.
 
     Returns ``(freq_hz, psd_in (n_modes, n_f), psd_out (n_modes, n_f))``.

@@ -1,7 +1,7 @@
-"""Per-mode controller optimisation (paper section 3.3, eqs. ``optimize_SI``, ``optimize_PC``).
+"""Per-mode controller optimisation (paper section 3.3, eqs. 8 (``optimize_SI``), 9 (``optimize_PC``)).
 
 The residual variance of mode ``i`` for controller parameters ``theta`` is (eq.
-``PSDcorrection`` integrated over frequency)::
+3 (``PSDcorrection``) integrated over frequency)::
 
     sigma_i^2(theta) = int_0^fmax |H(f; theta)|^2 PSD_i(f) df
                        + N_i int_0^{1/(2T)} |H_N(f; theta)|^2 df
@@ -22,7 +22,7 @@ import numpy as np
 from ..defaults import LoopParams
 from ..errors import InputError, check_choice, check_finite, check_positive
 from .stability import acceptable
-from .transfer import integrator_coefficients
+from .transfer import h_wfs, integrator_coefficients
 
 __all__ = ["EvaluationGrid", "evaluation_grid", "transfer_integrals", "max_integrator_gain",
            "optimize_integrator", "optimize_predictive", "residual_variance"]
@@ -195,8 +195,7 @@ def _trig(grid: EvaluationGrid, n: int, delay_frames: float):
     cache = grid.__dict__.setdefault("_trig_cache", {})
     if key not in cache:
         ph = np.outer(np.arange(n), 2 * np.pi * grid.freq_hz * grid.period_s)
-        x = np.pi * grid.freq_hz * grid.period_s
-        hw = np.sinc(x / np.pi) * np.exp(-1j * x)
+        hw = h_wfs(grid.freq_hz, grid.period_s)
         q = hw * np.exp(-2j * np.pi * grid.freq_hz * grid.period_s * delay_frames)
         pl = hw * q
         cache[key] = (np.cos(ph), np.sin(ph), pl.real.copy(), pl.imag.copy(),
@@ -292,7 +291,7 @@ def _check_noise(noise_psd, n_modes):
 
 
 def optimize_integrator(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopParams = LoopParams()):
-    """Optimal integrator gain per (magnitude, mode) (eq. ``optimize_SI``).
+    """Optimal integrator gain per (magnitude, mode) (eq. 8 (``optimize_SI``)).
 
     A coarse grid of gains over the margin-constrained stable range ``[0, g_max]``
     (:func:`max_integrator_gain`; gain 0 = open loop included) finds the global basin, then
@@ -378,7 +377,7 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
                         integrator_gain=None, n_random: int = 1024, n_iter: int = 60,
                         n_global_starts: int = 3, step_tol: float = 1e-3, seed: int = 0,
                         ladder: bool = True):
-    """Optimal predictive controller per (magnitude, mode) (eq. ``optimize_PC``).
+    """Optimal predictive controller per (magnitude, mode) (eq. 9 (``optimize_PC``)).
 
     With ``ladder=True`` (default) the search runs at the levels of :func:`noise_ladder`
     (a fixed lattice, 0.4 dex = 1 mag apart) instead of the call's noise levels, and every

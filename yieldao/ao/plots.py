@@ -4,13 +4,14 @@ from __future__ import annotations
 import numpy as np
 
 from .._io import atomic_path
-from ..defaults import LoopParams
+from ..defaults import PM, LoopParams, TelescopeParams, WFSParams
 from .transfer import integrator_coefficients, loop_transfer_functions
+from .model import residual_psd
+from .wfs import zonal_pixel_sensitivity_m
 
 __all__ = ["plot_transfer_functions", "plot_residuals_vs_magnitude", "plot_psd_before_after",
            "plot_zonal_sensitivity"]
 
-PM = 1e-12
 
 
 def _figure(*args, **kw):
@@ -74,7 +75,6 @@ def plot_residuals_vs_magnitude(path, results, n_modes_shown: int = 8, reference
 def plot_psd_before_after(path, psd, result, magnitude: float, n_modes: int = 3,
                           loop: LoopParams = LoopParams()):
     """PSDs of the first modes before and after correction at one magnitude (as Fig. 8)."""
-    from .model import residual_psd
     i = int(np.argmin(np.abs(result.magnitudes - magnitude)))
     f, before, after = residual_psd(psd, result, i, loop)
     n = min(n_modes, psd.n_modes)
@@ -94,8 +94,6 @@ def plot_zonal_sensitivity(path, pixels=(2, 10, 64), magnitudes=(-4.0, 0.0, 5.0,
                            telescope=None, wfs=None):
     """Exposure time vs per-pixel zonal ZWFS sensitivity (as paper Fig. 12, app.
     ``sec:WFSphotonnoise``): sigma = lambda / (2 pi sqrt(I_pix)), beta = sqrt(2) convention."""
-    from ..defaults import TelescopeParams, WFSParams
-    from .wfs import zonal_pixel_sensitivity_m
     telescope = telescope or TelescopeParams()
     wfs = wfs or WFSParams()
     t = np.geomspace(1e-4, 1e4, 200)

@@ -11,12 +11,12 @@ import numpy as np
 import pandas as pd
 
 from .._io import atomic_path
+from ..defaults import PM
 from ..errors import InputError, check_finite
 
 __all__ = ["ModalResiduals", "best_per_magnitude", "write_residuals_csv", "read_residuals_csv",
            "residuals_to_arrays", "residuals_from_arrays"]
 
-PM = 1e-12
 
 
 @dataclass(frozen=True)
@@ -37,10 +37,10 @@ class ModalResiduals:
         Variance of each mode's input PSD over the data band [m^2] (the wavefront stage's
         ``ModalPSD.variance_m2()``).
     residual_variance_m2 : (n_mag, n_modes) float
-        ``int |H|^2 PSD + |H_N|^2 N df`` [m^2] (eq. ``PSDcorrection``), including the
+        ``int |H|^2 PSD + |H_N|^2 N df`` [m^2] (eq. 3 (``PSDcorrection``)), including the
         extrapolated band above the data Nyquist when the loop is faster.
     a : (n_mag, n_modes, p + 1), b : (n_mag, n_modes, q)
-        Controller coefficients (eq. ``Predictive_controller``); the integrator gain is
+        Controller coefficients (eq. 27 (``Predictive_controller``)); the integrator gain is
         ``a[..., 0]`` with ``b = (1,)``; gain 0 = open loop.
     gain_margin, phase_margin_deg : (n_mag, n_modes)
         Stability margins of each controller (inf for the open loop).

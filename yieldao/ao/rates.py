@@ -2,7 +2,7 @@
 
 Paper section 4.4.1: "for natural guide stars with magnitude V >= 3, the best contrast
 performance is obtained while running at 100 Hz". With the paper's own noise PSD
-(app. ``sec:WFSphotonnoise``, eqs. ``SNR-1``, ``Pixel_PSD_noise``)::
+(app. ``sec:WFSphotonnoise``, eqs. 30 (``SNR-1``), 32 (``Pixel_PSD_noise``))::
 
     N = 2 T (S/N)^-2,   (S/N)^-2 = (F T + sigma_RON^2) / (F T)^2
 
@@ -25,7 +25,7 @@ import dataclasses
 
 import numpy as np
 
-from ..defaults import LoopParams, TelescopeParams, WFSParams
+from ..defaults import PM, LoopParams
 from .model import WFSNoiseModel, modal_residuals
 
 __all__ = ["NOISE_MODELS", "rate_crossover"]
@@ -45,17 +45,22 @@ def _scaled(noise_model: WFSNoiseModel, factor: float) -> WFSNoiseModel:
 
 def rate_crossover(psd, magnitudes, noise_model: WFSNoiseModel, rates_hz=(100.0, 1000.0),
                    controller: str = "predictive", loop: LoopParams = LoopParams(),
-                   telescope: TelescopeParams = TelescopeParams(), wfs: WFSParams = WFSParams(),
-                   n_uncontrolled_variance_m2: float = 0.0, seed: int = 0) -> dict:
+                   n_uncontrolled_variance_m2: float = 0.0, seed: int = 0,
+                   residuals=None) -> dict:
     """Total residual at each rate and the crossover magnitude for each noise model.
 
     Parameters
     ----------
     psd : ModalPSD  (controlled modes)
     magnitudes : (n_mag,)
-    noise_model : the WFS model (propagation, pixels) used for every noise model
+    noise_model : the WFS (propagation, pixels and photometry) used for every noise model;
+        "photon" sets its read noise to 0, "1/T" scales its propagation by rate / slowest.
     rates_hz : (slow, fast)
     n_uncontrolled_variance_m2 : variance of the modes left uncorrected (added to totals)
+    residuals : callable or None
+        ``residuals(psd, magnitudes, rate_hz, controller, sensor, loop, seed)`` ->
+        :class:`~yieldao.ao.products.ModalResiduals` (default
+        :func:`yieldao.ao.model.modal_residuals`; the pipeline passes its cached one).
 
     Returns
     -------
@@ -63,16 +68,21 @@ def rate_crossover(psd, magnitudes, noise_model: WFSNoiseModel, rates_hz=(100.0,
              "fast_better": (n_mag,) bool}}; ``crossover_V`` is the faintest magnitude at
     which the fast loop is better (None: never; the grid's faintest: always).
     """
+    if residuals is None:
+        def residuals(p, m, r, c, nm, lp, sd):
+            return modal_residuals(p, m, r, c, nm, lp, seed=sd)
     slow, fast = (float(r) for r in rates_hz)
     mags = np.asarray(magnitudes, float)
     out = {}
     for name in NOISE_MODELS:
-        w = dataclasses.replace(wfs, read_noise_e=0.0) if name == "photon" else wfs
+        base = (dataclasses.replace(noise_model, wfs=dataclasses.replace(noise_model.wfs,
+                                                                         read_noise_e=0.0))
+                if name == "photon" else noise_model)
         sig = {}
         for rate in (slow, fast):
-            nm = _scaled(noise_model, rate / slow) if name == "1/T" else noise_model
-            r = modal_residuals(psd, mags, rate, controller, nm, loop, telescope, w, seed=seed)
-            sig[rate] = np.sqrt(r.total_residual_variance_m2() + n_uncontrolled_variance_m2) / 1e-12
+            nm = _scaled(base, rate / slow) if name == "1/T" else base
+            r = residuals(psd, mags, rate, controller, nm, loop, seed)
+            sig[rate] = np.sqrt(r.total_residual_variance_m2() + n_uncontrolled_variance_m2) / PM
         better = sig[fast] < sig[slow]
         idx = np.flatnonzero(better)
         out[name] = {"sigma_pm": sig, "fast_better": better,

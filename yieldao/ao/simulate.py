@@ -2,7 +2,7 @@
 section 3.2 and app. ``sec:AO_loop_TF`` in the time domain).
 
 The analytic model (:mod:`yieldao.ao.transfer`, :mod:`yieldao.ao.optimize`) predicts the
-residual variance of each mode as ``int |H|^2 PSD + |H_N|^2 N df`` (eq. ``PSDcorrection``).
+residual variance of each mode as ``int |H|^2 PSD + |H_N|^2 N df`` (eq. 3 (``PSDcorrection``)).
 This module runs the same loop step by step, with nothing taken from the transfer
 functions, so that it can catch the analytic model being wrong:
 
@@ -13,7 +13,7 @@ functions, so that it can catch the analytic model being wrong:
 * **WFS integration**: the measurement of frame ``k`` (``[kT, (k+1)T)``) is the mean of the
   residual ``r = w - u`` over the frame's sub-samples, plus measurement noise ``n_k`` drawn
   from the WFS noise model at the guide-star magnitude (photon + read noise, eq.
-  ``SNR-1``): Gaussian, white, of variance ``sigma^2 = N_i / (2T)`` with ``N_i`` the flat
+  30 (``SNR-1``)): Gaussian, white, of variance ``sigma^2 = N_i / (2T)`` with ``N_i`` the flat
   one-sided noise PSD of :func:`yieldao.ao.wfs.modal_noise_psd` (the variance that PSD
   integrates to over ``0 ... 1/(2T)``).
 * **Controller**: the recursion of app. ``sec:AO_loop_TF``,
@@ -34,7 +34,7 @@ Notes
 With the command held over whole frames, the exact sampled-data loop seen by the
 controller is ``y_k = wbar_k - ubar_k + n_k`` with ``ubar = z^-(1+d) C`` (``wbar`` = frame
 mean of ``w``); the paper's *hybrid* model multiplies the loop gain by
-``|H_WFS H_DAC| = sinc^2(pi f T)`` instead. :func:`sampled_residual_variance` gives the
+``|H_WFS H_DAC| = sinc^2(pi f T)`` instead. :func:`yieldao.ao.bound.sampled_data_residual_parts` gives the
 residual of the exact sampled-data loop in closed form (used in the tests and by
 ``yieldao validate`` to attribute the differences between simulation and hybrid model).
 """
@@ -45,10 +45,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, check_finite, check_integer, check_positive
+from ..defaults import LoopParams
+from .bound import sampled_data_residual
+from .optimize import evaluation_grid
 
 __all__ = ["SimulationResult", "controller_coefficients", "synthesize_modal_series",
            "resample_series", "measurement_noise", "frame_statistics", "simulate_loop", "simulated_psd",
-           "sampled_residual_variance", "DEFAULT_OVERSAMPLING", "ResidualCheck",
+           "DEFAULT_OVERSAMPLING", "ResidualCheck",
            "oversampling_for", "simulate_residuals"]
 
 #: Default sub-samples per loop frame of the simulated continuous signal (our choice: the
@@ -91,9 +94,9 @@ def controller_coefficients(controller, n_modes: int | None = None, i_mag: int |
 
     * a :class:`~yieldao.ao.products.ModalResiduals` (``i_mag`` selects the magnitude row
       of its ``a``, ``b``: integrator, predictive, LQG and any later controller stored in
-      the same ``(a, b)`` form of eq. ``Predictive_controller``);
+      the same ``(a, b)`` form of eq. 27 (``Predictive_controller``));
     * a tuple ``(a, b)`` of arrays (p + 1,) / (n_modes, p + 1) and (q,) / (n_modes, q);
-    * an array of integrator gains (n_modes,) or a float (eq. ``TF_integrator``).
+    * an array of integrator gains (n_modes,) or a float (eq. 25 (``TF_integrator``)).
     """
     a = b = None
     if hasattr(controller, "a") and hasattr(controller, "b"):
@@ -196,7 +199,7 @@ def measurement_noise(noise_psd_m2_per_hz, rate_hz: float, n_frames: int,
 
     ``noise_psd_m2_per_hz`` (n_modes,) is the flat one-sided PSD ``N_i`` of
     :func:`yieldao.ao.wfs.modal_noise_psd` (photon + read noise at the magnitude, eqs.
-    ``SNR-1``, ``Mode_PSD_noise``); the per-frame variance is ``N_i rate / 2``.
+    30 (``SNR-1``), 37 (``Mode_PSD_noise``)); the per-frame variance is ``N_i rate / 2``.
     """
     nz = check_finite("noise_psd_m2_per_hz", np.atleast_1d(np.asarray(noise_psd_m2_per_hz,
                                                                         float)))
@@ -384,83 +387,6 @@ def simulated_psd(series_m, sample_rate_hz: float, nperseg: int = 4096):
     return f, p
 
 
-# --------------------------------------------------------------------------- closed form
-def _aliased_frame_psd(freq_hz, psd_m2_per_hz, period_s, f_eval):
-    """One-sided PSD of the frame means ``wbar_k`` on ``f_eval`` (0 ... 1/(2T)).
-
-    ``wbar`` samples ``w`` filtered by the frame gate |H_WFS|^2 = sinc^2(pi f T); every
-    band ``[n/T - 1/(2T), n/T + 1/(2T)]`` of the one-sided continuous PSD folds onto
-    ``0 ... 1/(2T)``.
-    """
-    fs = 1.0 / period_s
-    fmax = freq_hz[-1]
-    out = np.zeros((psd_m2_per_hz.shape[0], f_eval.size))
-    n_img = int(np.ceil(fmax / fs)) + 1
-    for n in range(n_img + 1):
-        for sgn in ((1,) if n == 0 else (1, -1)):
-            fa = n * fs + sgn * f_eval
-            ok = (fa >= 0) & (fa <= fmax)
-            if not ok.any():
-                continue
-            g = np.sinc(fa * period_s) ** 2
-            for i, row in enumerate(psd_m2_per_hz):
-                out[i, ok] += g[ok] * np.interp(fa[ok], freq_hz, row)
-    return out
-
-
-def sampled_residual_variance(freq_hz, psd_m2_per_hz, rate_hz: float, a, b,
-                              noise_psd_m2_per_hz, delay_frames: float = 1.0,
-                              n_freq: int = 20001) -> dict:
-    """Residual variance of the exact sampled-data loop (frame-held command), closed form.
-
-    For an integer ``delay_frames = d`` the command is constant over each frame and the
-    loop seen by the controller is discrete: ``ubar = z^-(1+d) C (wbar - ubar + n)``.
-    Splitting ``w = wbar + (w - wbar)`` within each frame::
-
-        <r^2> = [<w^2> - <wbar^2>]                       (intra-frame, not seen by the WFS)
-                + int_0^{1/2T} |H_d|^2 S_wbar df          (sampled rejection, with aliasing)
-                + N int_0^{1/2T} |T_d|^2 df               (noise)
-
-    with ``H_d = B / (B + z^-(1+d) A)``, ``T_d = z^-(1+d) A / (B + z^-(1+d) A)`` and ``S_wbar``
-    the aliased one-sided PSD of the frame means. This is the model the simulation must
-    reproduce exactly (up to its statistical error); its differences from the hybrid model
-    are those of the sinc^2 factor in the loop gain and of aliasing.
-
-    Returns a dict of (n_modes,) arrays: ``total``, ``intra_frame``, ``disturbance``, ``noise``.
-    """
-    f = np.asarray(freq_hz, float)
-    p = np.atleast_2d(np.asarray(psd_m2_per_hz, float))
-    T = 1.0 / rate_hz
-    d = int(round(delay_frames))
-    if abs(delay_frames - d) > 1e-9:
-        raise InputError("sampled_residual_variance needs an integer delay_frames")
-    a, b = controller_coefficients((a, b), p.shape[0])
-    fe = np.linspace(0.0, rate_hz / 2, n_freq)
-    w = np.full(fe.size, fe[1] - fe[0])
-    w[[0, -1]] /= 2
-    zk = np.exp(-2j * np.pi * np.outer(np.arange(max(a.shape[1], b.shape[1] + 1) + d + 1), fe) * T)
-    A = a @ zk[:a.shape[1]]
-    B = 1.0 - (b @ zk[1:b.shape[1] + 1] if b.shape[1] else 0.0)
-    P = zk[1 + d]
-    den = B + P * A
-    with np.errstate(divide="ignore", invalid="ignore"):
-        hd2 = np.abs(B / den) ** 2
-        td2 = np.abs(P * A / den) ** 2
-    open_ = np.all(a == 0, axis=1)
-    hd2[open_] = 1.0
-    td2[open_] = 0.0
-    hd2 = np.where(np.isfinite(hd2), hd2, 0.0)   # integrator pole at f = 0 (H_d(0) = 0)
-    s_bar = _aliased_frame_psd(f, p, T, fe)
-    var_w = np.trapezoid(p, f, axis=-1)
-    var_bar = s_bar @ w
-    nz = np.broadcast_to(np.asarray(noise_psd_m2_per_hz, float), (p.shape[0],))
-    dist = (hd2 * s_bar) @ w
-    noise = nz * (td2 @ w)
-    intra = var_w - var_bar
-    return {"total": intra + dist + noise, "intra_frame": intra, "disturbance": dist,
-            "noise": noise}
-
-
 # --------------------------------------------------------------------------- stage API
 @dataclass(frozen=True)
 class ResidualCheck:
@@ -471,7 +397,7 @@ class ResidualCheck:
     analytic_variance_m2 : (n_mag, n_modes)  the hybrid model of the paper
         (``ModalResiduals.residual_variance_m2``)
     sampled_variance_m2 : (n_mag, n_modes)  exact sampled-data closed form
-        (:func:`sampled_residual_variance`)
+        (:func:`yieldao.ao.bound.sampled_data_residual`)
     simulated_variance_m2 : (n_mag, n_modes)  mean over the realisations of the simulation
     simulated_stderr_m2 : (n_mag, n_modes)  standard error of that mean (std over the
         realisations / sqrt(n)); NaN for a single realisation
@@ -561,8 +487,6 @@ def simulate_residuals(psd, res, loop=None, *, n_frames: int = 40_000,
     series (resolution ``rate / n_frames``); the same disturbance realisations serve every
     magnitude (common random numbers), the measurement noise is drawn per magnitude.
     """
-    from ..defaults import LoopParams
-    from .optimize import evaluation_grid
     loop = LoopParams() if loop is None else loop
     n_frames = check_integer("n_frames", n_frames, 1000)
     n_real = check_integer("n_realisations", n_realisations, 1, 1000)
@@ -592,9 +516,9 @@ def simulate_residuals(psd, res, loop=None, *, n_frames: int = 40_000,
         a = np.concatenate([np.pad(x[0], ((0, 0), (0, ka - x[0].shape[1]))) for x in ab])
         for i in idx:
             ai, bi = controller_coefficients(res, n_modes, int(i))
-            exact[i] = sampled_residual_variance(grid.freq_hz, grid.psd_m2_per_hz, rate, ai,
-                                                 bi, res.noise_psd_m2_per_hz[i],
-                                                 res.delay_frames)["total"]
+            exact[i] = sampled_data_residual(grid.freq_hz, grid.psd_m2_per_hz, rate, ai[None],
+                                             bi[None], res.noise_psd_m2_per_hz[i][None],
+                                             res.delay_frames)[0]
         for r, child in enumerate(ss.spawn(n_real)):
             s_dist, s_noise = child.spawn(2)
             w = synthesize_modal_series(grid.freq_hz, grid.psd_m2_per_hz, rate * m,

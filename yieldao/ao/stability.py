@@ -131,7 +131,7 @@ def closed_loop_poles(a, b, delay_frames: float = 1.0) -> np.ndarray:
     Parameters
     ----------
     a : (..., p + 1), b : (..., q)
-        Controller coefficients (eq. ``Predictive_controller``).
+        Controller coefficients (eq. 27 (``Predictive_controller``)).
     delay_frames : float
         Pure delay tau / T >= 0.
 

@@ -9,16 +9,16 @@ Conventions
 -----------
 * Laplace variable ``s = 2 i pi f`` (the paper's ``p``; renamed because ``p`` is also the
   order of the controller numerator). One loop step is ``z^-1 = exp(-s T)``.
-* Loop model (paper eqs. ``correction_TF`` and ``noise_TF``)::
+* Loop model (paper eqs. 5 (``correction_TF``) and 7 (``noise_TF``))::
 
       L = H_WFS H_con H_tau H_DAC,   H = 1 / (1 + L),   H_N = -H_con H_tau H_DAC / (1 + L)
 
   with ``H_WFS = H_DAC = (1 - e^{-sT}) / (sT)`` (integration over one frame, zero-order
   hold), ``H_tau = e^{-s tau}`` (pure delay, default one frame) and the controller
   ``H_con = sum_{m=0..p} a_m e^{-m s T} / (1 - sum_{n=1..q} b_n e^{-n s T})``
-  (eq. ``Predictive_controller``; the paper prints ``e^{-nqT}`` in the denominator, a typo
+  (eq. 27 (``Predictive_controller``); the paper prints ``e^{-nqT}`` in the denominator, a typo
   for ``e^{-n s T}``). ``a = (g,)``, ``b = (1,)`` is the integrator ``g / (1 - e^{-sT})``
-  (eq. ``TF_integrator``).
+  (eq. 25 (``TF_integrator``)).
 * The loop model of the paper is *hybrid*: the WFS and DAC factors are continuous-time
   (they are not periodic in f), so ``H`` is defined for every frequency, including above
   the loop's Nyquist frequency where it tends to 1. With this model and one frame of pure
@@ -37,7 +37,7 @@ from ..errors import InputError, check_finite, check_positive
 
 __all__ = [
     "laplace", "h_wfs", "h_dac", "h_delay", "controller_polynomials", "h_controller",
-    "integrator_coefficients", "open_loop", "rejection", "noise_transfer",
+    "integrator_coefficients", "open_loop", "rejection",
     "loop_transfer_functions",
 ]
 
@@ -104,7 +104,7 @@ def controller_polynomials(freq_hz, period_s, a, b) -> tuple[np.ndarray, np.ndar
     period_s : float
         Loop period T [s].
     a : (..., p + 1)
-        Numerator coefficients a_0..a_p (eq. ``Predictive_controller``).
+        Numerator coefficients a_0..a_p (eq. 27 (``Predictive_controller``)).
     b : (..., q)
         Denominator coefficients b_1..b_q (q may be 0: a pure FIR controller).
 
@@ -129,7 +129,7 @@ def controller_polynomials(freq_hz, period_s, a, b) -> tuple[np.ndarray, np.ndar
 
 
 def h_controller(freq_hz, period_s, a, b) -> np.ndarray:
-    """Controller transfer function ``A / B`` (eqs. ``TF_integrator``, ``Predictive_controller``).
+    """Controller transfer function ``A / B`` (eqs. 25 (``TF_integrator``), 27 (``Predictive_controller``)).
 
     Infinite (complex inf) where ``B = 0``, e.g. the integrator at f = 0.
     """
@@ -154,7 +154,7 @@ def open_loop(freq_hz, period_s, a, b, delay_frames: float = 1.0) -> np.ndarray:
 
 
 def loop_transfer_functions(freq_hz, period_s, a, b, delay_frames: float = 1.0):
-    """Rejection ``H`` and noise transfer ``H_N`` (eqs. ``correction_TF``, ``noise_TF``).
+    """Rejection ``H`` and noise transfer ``H_N`` (eqs. 5 (``correction_TF``), 7 (``noise_TF``)).
 
     Computed as ``H = B / (B + P A)`` and ``H_N = -A Q / (B + P A)`` with ``P = H_WFS H_tau
     H_DAC``, ``Q = H_tau H_DAC`` and the controller polynomials ``A``, ``B`` of
@@ -176,10 +176,6 @@ def loop_transfer_functions(freq_hz, period_s, a, b, delay_frames: float = 1.0):
 
 
 def rejection(freq_hz, period_s, a, b, delay_frames: float = 1.0) -> np.ndarray:
-    """Rejection transfer function ``H = 1 / (1 + L)`` (eq. ``correction_TF``)."""
+    """Rejection transfer function ``H = 1 / (1 + L)`` (eq. 5 (``correction_TF``))."""
     return loop_transfer_functions(freq_hz, period_s, a, b, delay_frames)[0]
 
-
-def noise_transfer(freq_hz, period_s, a, b, delay_frames: float = 1.0) -> np.ndarray:
-    """Noise transfer function ``H_N = -H_con H_tau H_DAC / (1 + L)`` (eq. ``noise_TF``)."""
-    return loop_transfer_functions(freq_hz, period_s, a, b, delay_frames)[1]

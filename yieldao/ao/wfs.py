@@ -5,16 +5,16 @@ Units and conventions
 ---------------------
 * Modal coefficients are OPD in metres RMS over the pupil (orthonormal modes, mean of
   ``Z_i Z_j`` over the pupil = delta_ij); a phase ``phi = 2 pi OPD / lambda``.
-* The WFS signal ``s = G a`` (eq. ``WFS1``) is the change of intensity in each detector
+* The WFS signal ``s = G a`` (eq. 33 (``WFS1``)) is the change of intensity in each detector
   pixel **in units of the mean photon flux per pupil pixel** ``F`` and ``a`` is in radians,
-  so that a per-pixel noise ``(S/N)^-1`` (eq. ``SNR-1``) propagates to the modal noise
-  variance ``diag((G^T G)^-1) (S/N)^-2`` [rad^2] (eq. ``Covariance_matrix``).
+  so that a per-pixel noise ``(S/N)^-1`` (eq. 30 (``SNR-1``)) propagates to the modal noise
+  variance ``diag((G^T G)^-1) (S/N)^-2`` [rad^2] (eq. 36 (``Covariance_matrix``)).
 * Ideal sensor (Guyon 2005 convention, ``sigma_phi = beta / sqrt(N_ph)`` per orthonormal
   mode with ``N_ph`` the photons of the whole pupil in one frame): ``G_ideal = Z / beta``,
   hence ``diag((G^T G)^-1) = beta^2 / n_pixels``; with ``beta = 1`` and no read noise the
   modal variance per frame is ``1 / N_photons`` [rad^2].
 * Noise PSDs are **one-sided** over ``0 ... 1/(2T)``: ``N_i = diag((G^T G)^-1)_i 2 (S/N)^-2 T``
-  (eqs. ``Pixel_PSD_noise``, ``Mode_PSD_noise``), white, integrating to the per-frame variance.
+  (eqs. 32 (``Pixel_PSD_noise``), 37 (``Mode_PSD_noise``)), white, integrating to the per-frame variance.
 * Pixels inside the pupil: a WFS sampled with ``n_pix`` pixels across a circular beam has
   ``pi n_pix^2 / 4`` illuminated pixels (the count that reproduces the paper's
   ``sigma_RON^2 / (F T) = 0.06`` at V = 11, 128 pixels, 10 ms).
@@ -66,7 +66,7 @@ def pixel_flux_ph_s(magnitude, n_pupil_pixels: float, telescope=TelescopeParams(
 
 
 def pixel_snr(flux_ph_s, period_s, read_noise_e: float = 1.0) -> np.ndarray:
-    """Per-pixel signal-to-noise ``F T / sqrt(F T + sigma_RON^2)`` (eq. ``SNR-1``)."""
+    """Per-pixel signal-to-noise ``F T / sqrt(F T + sigma_RON^2)`` (eq. 30 (``SNR-1``))."""
     check_positive("period_s", period_s)
     check_in_range("read_noise_e", read_noise_e, 0.0, None)
     ft = check_in_range("flux_ph_s", np.asarray(flux_ph_s, dtype=float), 0.0, None,
@@ -75,7 +75,7 @@ def pixel_snr(flux_ph_s, period_s, read_noise_e: float = 1.0) -> np.ndarray:
 
 
 def pixel_noise_psd(snr, period_s) -> np.ndarray:
-    """One-sided white noise PSD per pixel ``2 (S/N)^-2 T`` [1/Hz] (eq. ``Pixel_PSD_noise``);
+    """One-sided white noise PSD per pixel ``2 (S/N)^-2 T`` [1/Hz] (eq. 32 (``Pixel_PSD_noise``));
     it integrates to ``(S/N)^-2`` over ``0 ... 1/(2T)``."""
     check_positive("period_s", period_s)
     return 2.0 * np.asarray(snr, dtype=float) ** -2 * period_s
@@ -90,7 +90,7 @@ def ideal_noise_propagation(n_modes: int, n_pupil_pixels: float, beta: float = 1
 
 
 def noise_propagation(interaction_matrix) -> np.ndarray:
-    """``diag((G^T G)^-1)`` (eq. ``Covariance_matrix``) of an interaction matrix (n_pix, n_modes).
+    """``diag((G^T G)^-1)`` (eq. 36 (``Covariance_matrix``)) of an interaction matrix (n_pix, n_modes).
 
     Raises :class:`InputError` when ``G^T G`` is singular (a mode the WFS cannot see).
     """
@@ -108,7 +108,7 @@ def noise_propagation(interaction_matrix) -> np.ndarray:
 
 def modal_noise_psd(magnitudes, period_s, propagation_rad2, n_pupil_pixels: float,
                     telescope=TelescopeParams(), wfs=WFSParams()) -> np.ndarray:
-    """One-sided white noise PSD of each mode [m^2/Hz] (eq. ``Mode_PSD_noise``).
+    """One-sided white noise PSD of each mode [m^2/Hz] (eq. 37 (``Mode_PSD_noise``)).
 
     Parameters
     ----------
@@ -162,7 +162,7 @@ def bin_to_detector(images, n_pix: int) -> np.ndarray:
 def zernike_interaction_matrix(modes, mask, transmission, n_pix: int, apodizer=None,
                                dot_diameter_lod: float = 1.06,
                                phase_shift_rad: float = np.pi / 2, n_focal: int = 64):
-    """Linear Zernike-WFS interaction matrix of spatial modes (eqs. ``WFS1``-``Covariance_matrix``).
+    """Linear Zernike-WFS interaction matrix of spatial modes (eqs. 33 (``WFS1``)-``Covariance_matrix``).
 
     Model (own MFT, :mod:`yieldao._fourier`): the pupil field ``E = A e^{i phi}`` with
     amplitude ``A = transmission x apodizer`` is filtered by a focal-plane dot of diameter

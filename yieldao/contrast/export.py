@@ -6,7 +6,7 @@ Spohn et al.) and by EXOSIMS' ``process_opticalsys_package``:
 ``stellar_intens.fits``
     (n_diam, M, M) on-axis stellar intensity for each stellar angular diameter of
     ``stellar_intens_diam_list.fits``: the long-exposure post-AO intensity of the paper's
-    eq. ``MeanContrast_calculation`` (appendix ``long_exp_contrast``),
+    eq. 20 (``MeanContrast_calculation``) (appendix ``long_exp_contrast``),
     ``|E0|^2 + sum_i <a_i^2> |dE_i|^2``, where the static term is computed for a
     *finite star* (below) and the dynamic (AO-residual) term for a point star.
 ``stellar_intens_diam_list.fits``
@@ -68,7 +68,10 @@ import numpy as np
 
 from .._fourier import centered_coords, fourier_matrix
 from .._io import atomic_path, atomic_write_bytes
+from ..defaults import LUVOIR_A_DIAMETER_M, LUVOIR_A_INSCRIBED_M
 from ..errors import InputError, check_finite
+from .. import __version__
+from .._fitsmeta import config_hdu, config_text, fits_date, stamp_header
 
 __all__ = ["DEFAULT_STELLAR_DIAMETERS_LOD", "PROVENANCE_FILE", "disk_quadrature", "offaxis_psfs",
            "stellar_intensity_cube", "write_yield_input_package", "yip_model"]
@@ -190,7 +193,8 @@ def _primary_header(fits, model, diameter_m, inscribed_m, n_star):
 
 def write_yield_input_package(out_dir, model, dynamic_intensity=None, *,
                               modes=None, variances_m2=None,
-                              diameter_m: float = 15.0, inscribed_m: float = 13.5,
+                              diameter_m: float = LUVOIR_A_DIAMETER_M,
+                              inscribed_m: float = LUVOIR_A_INSCRIBED_M,
                               offsets_lod=None,
                               stellar_diameters_lod=DEFAULT_STELLAR_DIAMETERS_LOD,
                               provenance: dict | None = None, config=None) -> Path:
@@ -221,8 +225,6 @@ def write_yield_input_package(out_dir, model, dynamic_intensity=None, *,
     """
     from astropy.io import fits
 
-    from .. import __version__
-    from .._fitsmeta import config_hdu, config_text, fits_date, stamp_header
     ymodel = yip_model(model)
     prov = {str(k): v for k, v in (provenance or {}).items()
             if isinstance(v, (int, float, str, bool))}

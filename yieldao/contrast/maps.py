@@ -2,7 +2,7 @@
 
 Paper section 4.2 (Figs. 10, 12) and appendix ``long_exp_contrast``: the long-exposure
 normalised intensity is I = |E0|^2 + sum_i <a_i^2> |dE_i|^2 (eq.
-``MeanContrast_calculation``), linear in the modal variances. For each guide-star
+20 (``MeanContrast_calculation``)), linear in the modal variances. For each guide-star
 magnitude the variance vector is the AO residual of the controlled modes and the
 open-loop variance of the others ("uncontrolled modes keep their open-loop variance"),
 over the modes the sensitivity product holds (the paper uses the first 10 modes of B,

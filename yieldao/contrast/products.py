@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..defaults import ARCSEC_PER_RAD, LUVOIR_A_DIAMETER_M
 from ..errors import InputError, check_finite, check_shape
 
 __all__ = ["ContrastMap", "map_to_arrays", "map_from_arrays"]
@@ -77,7 +78,7 @@ class ContrastMap:
     core_throughput: np.ndarray
     core_area_lod2: np.ndarray
     wavelength_m: float = 550e-9
-    diameter_m: float = 15.0
+    diameter_m: float = LUVOIR_A_DIAMETER_M
     label: str = ""
     metadata: dict = field(default_factory=dict)
     #: Mean over the dark-hole pixels of the band-averaged map, per magnitude (n_mag,)
@@ -146,7 +147,7 @@ class ContrastMap:
 
     @property
     def separation_arcsec(self) -> np.ndarray:
-        return self.separation_lod * self.wavelength_m / self.diameter_m * 206264.80624709636
+        return self.separation_lod * self.wavelength_m / self.diameter_m * ARCSEC_PER_RAD
 
     def contrast_at(self, magnitude, separation_lod) -> np.ndarray:
         """Raw contrast at (magnitude, separation), broadcasting both arguments.

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._fourier import centered_coords, fourier_matrix
-from ..defaults import MAS_PER_RAD, CoronagraphParams
+from ..defaults import LUVOIR_A_DIAMETER_M, MAS_PER_RAD, CoronagraphParams
 from ..errors import InputError, check_finite, check_in_range, check_integer, check_positive
 
 __all__ = ["APLC", "make_aplc", "band_wavelengths_m", "annulus", "fpm_radius_lod",
@@ -278,7 +278,7 @@ class APLC:
 
 
 def make_aplc(pupil_transmission: np.ndarray, apodizer: np.ndarray | None = None,
-              params: CoronagraphParams = CoronagraphParams(), *, diameter_m: float = 15.0,
+              params: CoronagraphParams = CoronagraphParams(), *, diameter_m: float = LUVOIR_A_DIAMETER_M,
               wavelengths_m: np.ndarray | None = None,
               image_sampling_px_per_lod: float | None = None,
               image_half_width_lod: float | None = None) -> APLC:

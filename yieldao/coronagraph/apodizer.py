@@ -16,6 +16,8 @@ import numpy as np
 
 from .._io import atomic_path
 from ..errors import InputError, check_finite, check_integer
+from .._fitsmeta import config_hdu, stamp_header
+from ..defaults import CoronagraphParams
 
 __all__ = ["APODIZER_10PCT", "APODIZER_20PCT", "DEFAULT_APODIZER", "SHIPPED_APODIZERS",
            "default_apodizer", "default_apodizer_record", "load_apodizer", "resample_area",
@@ -85,7 +87,6 @@ def write_apodizer(path, apodizer: np.ndarray, header: dict | None = None, *,
     """
     from astropy.io import fits
 
-    from .._fitsmeta import config_hdu, stamp_header
     hdu = fits.PrimaryHDU(np.asarray(apodizer, np.float32))
     hdu.header["BUNIT"] = ("", "amplitude transmission")
     for k, v in (header or {}).items():
@@ -103,7 +104,6 @@ def _data_path(name: str):
 
 
 def _apodizer_name(params) -> str:
-    from ..defaults import CoronagraphParams
     return (CoronagraphParams() if params is None else params).apodizer
 
 

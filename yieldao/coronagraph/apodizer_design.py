@@ -30,10 +30,11 @@ doubles the variables and the rows (complex field): 32 px took 25 s. A full-reso
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
+from .._solvers import quiet_highs
 from ..defaults import CoronagraphParams
 from ..errors import InputError, check_choice, check_in_range, check_integer
 from .aplc import band_wavelengths_m, dark_hole_mask, make_aplc
@@ -271,6 +272,8 @@ def design_apodizer(pupil_transmission: np.ndarray,
     prob = cp.Problem(cp.Maximize(goal @ x), [(a_ub * scale) @ x <= 0, x >= 0, x <= 1])
     t1 = time.perf_counter()
     try:
+        if not verbose:
+            quiet_highs()      # no HiGHS banner on the command's stdout
         prob.solve(solver=solver, verbose=verbose, **(solver_options or {}))
     except cp.error.SolverError as exc:
         raise InputError(f"LP solver {solver} failed: {exc}") from None

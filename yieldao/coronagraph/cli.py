@@ -14,6 +14,16 @@ import numpy as np
 
 from .._io import atomic_path, atomic_write_bytes
 from ..errors import InputError
+from ..wavefront.io import read_modes_fits
+from ..wavefront.pupil import make_luvoir_a_pupil
+from ..wavefront.pca import pca_decompose
+from ..wavefront.synthetic import generate_series
+from .apodizer import default_apodizer, default_apodizer_record, load_apodizer, write_apodizer
+from .apodizer_design import design_apodizer
+from .plots import plot_sensitivity
+from .sensitivity import compute_sensitivity
+from .._fitsmeta import file_provenance
+from ..defaults import table1_rows
 
 COMMAND = "coronagraph"
 HELP = ("compact APLC model: unaberrated field E0 and per-PCA-mode field change dE_i in the "
@@ -41,31 +51,13 @@ def add_arguments(parser) -> None:
 
 
 def _read_modes_fits(path: Path):
-    """(modes (n, N, N), mask (N, N) bool, coefficients (n, T) or None) from modes.fits."""
-    from astropy.io import fits
-    if not path.is_file():
-        raise InputError(f"--modes: {str(path)!r} does not exist (run `yieldao modes` first)")
-    try:
-        with fits.open(path) as hdul:
-            modes = np.array(hdul[0].data, float)
-            names = {h.name for h in hdul}
-            if "MASK" not in names:
-                raise InputError(f"{path}: missing extension 'MASK'")
-            mask = np.array(hdul["MASK"].data).astype(bool)
-            coeffs = np.array(hdul["COEFFS"].data, float) if "COEFFS" in names else None
-            series = str(hdul[0].header.get("SERIES", ""))
-    except InputError:
-        raise
-    except Exception as exc:
-        raise InputError(f"cannot read {str(path)!r}: {exc}") from None
-    if modes.ndim != 3 or modes.shape[1:] != mask.shape:
-        raise InputError(f"{path}: modes of shape {modes.shape} do not match the mask "
-                         f"{mask.shape}")
-    return modes, mask, coeffs, series
+    """(modes (n, N, N), mask (N, N) bool, coefficients (n, T), series name) of a
+    ``modes.fits`` (:func:`yieldao.wavefront.read_modes_fits`, the one reader)."""
+    basis = read_modes_fits(path)
+    return basis.modes, np.asarray(basis.mask, bool), basis.coefficients_m, basis.name
 
 
 def _pupil(n_pixels: int):
-    from ..wavefront.pupil import make_luvoir_a_pupil
     return make_luvoir_a_pupil(n_pixels, with_struts=False)
 
 
@@ -79,18 +71,12 @@ def _inputs(args):
             raise InputError("modes.fits MASK differs from the LUVOIR-A pupil of the same "
                              "size; the coronagraph model needs the pupil the modes live on")
         return pupil, modes, coeffs, series
-    from ..wavefront.pca import pca_decompose
-    from ..wavefront.synthetic import generate_series
     series = generate_series(args.series, seed=args.seed)
     basis = pca_decompose(series, args.n_modes)
     return _pupil(series.mask.shape[0]), basis.modes, basis.coefficients_m, args.series
 
 
 def run(args, config) -> int:
-    from .apodizer import default_apodizer, default_apodizer_record, load_apodizer, write_apodizer
-    from .apodizer_design import design_apodizer
-    from .plots import plot_sensitivity
-    from .sensitivity import compute_sensitivity
 
     params = config.coronagraph
     out = Path(args.out)
@@ -135,7 +121,6 @@ def run(args, config) -> int:
 def _provenance(args, n_modes: int) -> dict:
     """FITS provenance cards of the inputs: the modes file (MODNAME/MODSHA) or the
     synthetic series and seed, a user apodizer file (APONAME/APOSHA), the modes kept."""
-    from .._fitsmeta import file_provenance
     if args.modes:
         prov = file_provenance(Path(args.modes) / "modes.fits", "MOD")
     else:
@@ -148,7 +133,6 @@ def _provenance(args, n_modes: int) -> dict:
 
 def _write_tables(sens, coeffs, series, out: Path, params=None, apodizer=None) -> None:
     import pandas as pd
-    from ..defaults import table1_rows
     table = sens.mode_table(10e-12)
     df = pd.DataFrame({"mode": table["mode"],
                        "mean_dE2_10pm": table["mean_de2"],

@@ -35,6 +35,8 @@ from .aplc import band_wavelengths_m, dark_hole_mask, make_aplc
 from .apodizer import APODIZER_10PCT, APODIZER_20PCT, write_apodizer
 from .apodizer_design import design_apodizer
 from .throughput import core_throughput
+from ..wavefront.pupil import make_luvoir_a_pupil
+from .apodizer import load_apodizer
 
 __all__ = ["RECIPES", "design_params", "luvoir_pupil_transmission", "measure"]
 
@@ -72,7 +74,6 @@ GEOMETRY_KEYS = ("lyot_inner_fraction", "lyot_outer_fraction", "fpm_radius_mas")
 def luvoir_pupil_transmission(n_pixels: int = 128) -> np.ndarray:
     """LUVOIR-A pupil without struts from the wavefront stage (identical to hcipy's
     ``make_luvoir_a_aperture(with_spiders=False)`` supersampled 8x on the same grid)."""
-    from ..wavefront.pupil import make_luvoir_a_pupil
     return make_luvoir_a_pupil(n_pixels, with_struts=False).transmission
 
 
@@ -148,7 +149,6 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     recipe = RECIPES[args.design]
     if args.from_search:
-        from .apodizer import load_apodizer
         apod = load_apodizer(args.from_search[0], args.n_pixels)
         rec = json.loads(Path(args.from_search[1]).read_text().strip().splitlines()[-1])
         lp = {"contrast_target": rec["lp_bound"], "transmission": rec["lp_transmission"],

@@ -1,5 +1,5 @@
 """Long-exposure intensity by frame-by-frame propagation of OPD maps through the compact
-APLC (issue 12; checks eq. ``MeanContrast_calculation`` of app. ``long_exp_contrast`` and
+APLC (issue 12; checks eq. 20 (``MeanContrast_calculation``) of app. ``long_exp_contrast`` and
 reproduces the truncation check of paper section 2.3, ``subsec:Modal_Contrast``).
 
 Each OPD frame is propagated exactly (non-linear in the OPD) at every wavelength of the

@@ -4,7 +4,7 @@ Paper section 2.3 (``subsec:Modal_Contrast``, Fig. 3, Table 1 third column) and 
 ``long_exp_contrast``: the long-exposure normalised intensity for zero-mean, mutually
 uncorrelated modal coefficients of variances <a_i^2> is
 
-    I = |E0|^2 + sum_i <a_i^2> |dE_i|^2                  (eq. ``MeanContrast_calculation``)
+    I = |E0|^2 + sum_i <a_i^2> |dE_i|^2                  (eq. 20 (``MeanContrast_calculation``))
 
 at each wavelength; band-averaged maps are the equal-weight mean over the wavelengths
 (flat stellar spectrum across the band).
@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from .._io import atomic_path
-from ..defaults import TABLE1, SERIES_NAMES
+from ..defaults import LUVOIR_A_DIAMETER_M, SERIES_NAMES, TABLE1
 from ..errors import InputError, check_choice, check_finite, check_shape
+from .._fitsmeta import config_hdu, stamp_header
 
 __all__ = ["ContrastSensitivity", "from_table1"]
 
@@ -78,7 +79,7 @@ class ContrastSensitivity:
     core_throughput: np.ndarray
     core_area_lod2: np.ndarray
     band_center_m: float = 550e-9
-    diameter_m: float = 15.0
+    diameter_m: float = LUVOIR_A_DIAMETER_M
     label: str = ""
     metadata: dict = field(default_factory=dict)
     sky_throughput: np.ndarray | None = None
@@ -147,7 +148,7 @@ class ContrastSensitivity:
 
     # ------------------------------------------------------------------ long exposure
     def intensity(self, variances_m2, wavelength_index: int | None = None) -> np.ndarray:
-        """Long-exposure normalised intensity maps (eq. ``MeanContrast_calculation``).
+        """Long-exposure normalised intensity maps (eq. 20 (``MeanContrast_calculation``)).
 
         Parameters
         ----------
@@ -254,7 +255,6 @@ class ContrastSensitivity:
         """
         from astropy.io import fits
 
-        from .._fitsmeta import config_hdu, stamp_header
         prim = fits.PrimaryHDU()
         h = prim.header
         h["FORMAT"] = FITS_FORMAT

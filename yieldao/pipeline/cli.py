@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..cli import positive_int as _positive_int
 from .demo import DemoSettings, run_demo
 
 COMMAND = "demo"
@@ -11,7 +12,6 @@ HELP = ("main job: series A/B/C/random -> modes -> AO -> contrast -> exoEarth yi
 
 
 def add_arguments(p):
-    from ..cli import positive_int as _positive_int
     p.add_argument("--out", default="yieldao-out/demo", help="output folder (cache inside)")
     p.add_argument("--full", action="store_true",
                    help="paper sizes: 1e4 EECs per star and a 0.5-mag LGS yield sweep")

@@ -15,6 +15,7 @@ from .scenario import (CONTROLLERS, SYNTHETIC_SERIES, ContrastScenario, SweepTas
                        design_grid, scenario_sweep_compute, series_file_hash,
                        write_scenario_yip)
 from .sweep import check_scheduler_reachable, run_sweep
+from ..cli import float_list, int_list, positive_int
 
 COMMAND = "contrast"
 HELP = ("contrast stage: long-exposure raw contrast I = |E0|^2 + sum var_i |dE_i|^2 with the "
@@ -26,7 +27,6 @@ def _csv(text, cast=str):
 
 
 def add_arguments(p):
-    from ..cli import float_list, int_list, positive_int
     p.add_argument("--series", default="A,B,C",
                    help="comma list of A, B, C, random or OPD cube files (FITS/NPY/NPZ on the "
                         "128-px LUVOIR-A pupil)")
@@ -131,7 +131,7 @@ def run(args, config) -> int:
                      n_workers=args.workers, desc="contrast scenarios",
                      connect_timeout_s=args.scheduler_timeout)
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
-    write_contrast_outputs(maps, out, fig12=fig12, fig13=fig13)
+    write_contrast_outputs(maps, out, fig12=fig12, fig13=fig13, config=config)
     if args.yip_magnitude is not None:
         for sc, cmap in maps.items():
             write_scenario_yip(sc, cmap, args.yip_magnitude,

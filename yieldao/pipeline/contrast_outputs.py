@@ -7,6 +7,7 @@ from astropy.table import Table
 
 from .._io import atomic_path
 from ..contrast.fits_io import to_fits
+from .scenario import scenario_provenance
 from ..contrast.plots import plot_contrast_vs_magnitude, plot_npix_sweep, plot_residual_sigma
 
 __all__ = ["write_profiles_csv", "write_contrast_outputs"]
@@ -35,15 +36,17 @@ def write_profiles_csv(maps, path):
 
 
 
-def write_contrast_outputs(maps: dict, out, fig12=(), fig13=()) -> None:
+def write_contrast_outputs(maps: dict, out, fig12=(), fig13=(), config=None) -> None:
     """Write every map (``contrast_<label>.fits``), ``profiles.ecsv`` and the figures.
 
     ``maps``: {ContrastScenario: ContrastMap}; ``fig12``/``fig13``: the scenarios of those
-    figures (the others with series A/B/C make Fig. 10).
+    figures (the others with series A/B/C make Fig. 10); ``config``: recorded in each FITS
+    file (CONFIG extension) with the scenario and, for a series file, its SHA-256.
     """
     out = Path(out)
     for sc, cmap in maps.items():
-        to_fits(cmap, out / f"contrast_{sc.label()}.fits")
+        to_fits(cmap, out / f"contrast_{sc.label()}.fits", config=config,
+                provenance=scenario_provenance(sc))
     write_profiles_csv([(sc.label(), m) for sc, m in maps.items()], out / "profiles.ecsv")
     fig12, fig13 = list(fig12), list(fig13)
     fig10 = [(sc.series, sc.controller, m) for sc, m in maps.items()

@@ -43,7 +43,7 @@ from .residuals import cached_residuals
 from .scenario import ContrastScenario, SweepTask, scenario_sweep_compute
 from .sensors import wfs_for
 from .sweep import run_sweep
-from .validate import demo_validation
+from .validate import DEMO_VALIDATION, demo_validation
 
 #: The paper's AO configuration of Figs. 10 and 11 (section 4.2): best of 100 Hz and 1 kHz
 #: per magnitude, 64 WFS pixels across the pupil.
@@ -217,35 +217,27 @@ def _relaxation(cfg: Config) -> dict:
     return out
 
 
-def rate_study(cfg: Config, s: DemoSettings, products, cache: str) -> dict:
+def rate_study(cfg: Config, s: DemoSettings, products, mags, cache: str | None) -> dict:
     """Loop-rate crossover on C (predictive, 64 px, Zernike WFS) for the three WFS noise
-    models of :mod:`yieldao.ao.rates`, cached by content."""
+    models of :mod:`yieldao.ao.rates`, on the demo's magnitude grid. Each optimisation is
+    cached by content (:mod:`yieldao.pipeline.residuals`); the package-default model's
+    is the contrast stage's C predictive scenario, optimised once for both."""
     basis, psd = products["C"]
     n = CONTROLLED_MODES["C"]
-    grid = cfg.loop.magnitude_grid()
-    step = max(1.0, cfg.loop.magnitude_step)
-    mags = grid[np.isclose(np.mod(grid - grid[0], step), 0) | np.isclose(
-        np.mod(grid - grid[0], step), step)]
-    key = content_key("rate_study", psd.psd_m2_per_hz, psd.freq_hz, n, mags, cfg.loop,
-                      cfg.wfs, cfg.telescope, s.seed)
-    c = NpzCache(cache)
-    got = c.get("rates", key)
-    if got is None:
-        nm = wfs_for(basis, WFS_NPIX, cfg, kind="zernike", n_modes=n)
-        res = rate_crossover(psd.truncate(n), mags, nm, PAPER_RATES_HZ, "predictive",
-                             cfg.loop, cfg.telescope, cfg.wfs,
-                             float(psd.variance_m2()[n:].sum()), seed=s.seed)
-        got = {}
-        for i, name in enumerate(NOISE_MODELS):
-            got[f"s100_{i}"] = res[name]["sigma_pm"][100.0]
-            got[f"s1000_{i}"] = res[name]["sigma_pm"][1000.0]
-        c.put("rates", key, got)
+    nm = wfs_for(basis, WFS_NPIX, cfg, kind="zernike", n_modes=n)
+
+    def residuals(p, m, rate, controller, sensor, loop, seed):
+        return cached_residuals(p, m, rate, controller, sensor, loop, seed, cache)
+    res = rate_crossover(psd.truncate(n), mags, nm, PAPER_RATES_HZ, "predictive", cfg.loop,
+                         float(psd.variance_m2()[n:].sum()), seed=s.seed, residuals=residuals)
     table = {}
-    for i, name in enumerate(NOISE_MODELS):
-        s100, s1000 = np.asarray(got[f"s100_{i}"]), np.asarray(got[f"s1000_{i}"])
-        table[name] = {"crossover_V": _faintest(mags, s1000 < s100),
-                       "sigma100_pm": s100.tolist(), "sigma1000_pm": s1000.tolist()}
-    return {"rate_study_mags": mags.tolist(), "rate_study": table}
+    slow, fast = PAPER_RATES_HZ
+    for name in NOISE_MODELS:
+        s_slow, s_fast = np.asarray(res[name]["sigma_pm"][slow]), np.asarray(
+            res[name]["sigma_pm"][fast])
+        table[name] = {"crossover_V": _faintest(mags, s_fast < s_slow),
+                       "sigma100_pm": s_slow.tolist(), "sigma1000_pm": s_fast.tolist()}
+    return {"rate_study_mags": np.asarray(mags).tolist(), "rate_study": table}
 
 
 # ----------------------------------------------------------------------------- stage 3
@@ -271,7 +263,7 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
     cdir = out / "contrast"
     cdir.mkdir(exist_ok=True)
-    write_contrast_outputs(maps, cdir, fig12=fig12, fig13=fig13[:1])
+    write_contrast_outputs(maps, cdir, fig12=fig12, fig13=fig13[:1], config=cfg)
     by = {(sc.series, sc.controller, sc.rates_hz, sc.n_pix): m for sc, m in maps.items()}
     rows = []
     for series in ("A", "B", "C"):
@@ -449,8 +441,19 @@ def _catalogue_table(alloc: pd.DataFrame) -> pd.DataFrame:
 # ----------------------------------------------------------------------------- check
 def validation_stage(out: Path, cfg: Config, s: DemoSettings, cache: str) -> dict:
     """Reduced time-domain check of the analytic AO and contrast model (issue 12):
-    ``validation/validation.csv``, ``contrast_check.csv``, ``truncation_check.csv``."""
-    return demo_validation(out / "validation", cfg, s.seed, cache_dir=cache)
+    ``validation/validation.csv``, ``contrast_check.csv``, ``truncation_check.csv``.
+
+    The check is a pure function of the configuration and the seed: its numbers are
+    cached by content and the run is skipped when its tables are already in ``out``."""
+    folder = out / "validation"
+    key = content_key("demo_validation", cfg, s.seed, repr(DEMO_VALIDATION))
+    c = NpzCache(cache)
+    got = c.get("validation", key)
+    if got is not None and (folder / "validation.csv").is_file():
+        return json.loads(str(got["numbers_json"]))
+    numbers = demo_validation(folder, cfg, s.seed, cache_dir=cache)
+    c.put("validation", key, {"numbers_json": np.array(json.dumps(numbers, default=float))})
+    return numbers
 
 
 # ----------------------------------------------------------------------------- main
@@ -472,7 +475,7 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         products, table1, numbers = wavefront_stage(out, config, settings, cache)
         stages.done("wavefront")
         numbers.update(ao_stage(out, config, settings, products, mags, cache))
-        numbers.update(rate_study(config, settings, products, cache))
+        numbers.update(rate_study(config, settings, products, mags, cache))
         stages.done("ao")
         maps, by, comparison, more = contrast_stage(out, config, settings, mags, cache)
         numbers.update(more)

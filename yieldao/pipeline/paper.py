@@ -1,4 +1,5 @@
 """Numbers the reference paper states, with where it states them (for the demo report)."""
+from ..defaults import table1_rows
 
 #: (key, value, where in Potier et al. 2022)
 PAPER = {
@@ -50,7 +51,6 @@ def table1_dynamic_contrast(series: str) -> float:
     """Open-loop dynamic contrast of ``series`` implied by Table 1 alone:
     ``sum_i (sigma_i / 10 pm)^2 |dE_i|^2(10 pm)`` over its ten modes (the long-exposure
     formula of app. ``long_exp_contrast``, |dE|^2 quadratic in the OPD)."""
-    from ..defaults import table1_rows
     return float(sum((opd / 10.0) ** 2 * de2 * 1e-10 for _, opd, _, de2 in table1_rows(series)))
 
 
@@ -108,3 +108,17 @@ def check_claim(kind: str, ours, paper: float, tol: float):
 def tolerance_text(kind: str, tol: float) -> str:
     return {"rel": f"±{100 * tol:g} %", "abs": f"±{tol:g}", "le": f"<= {tol:g} x paper",
             "ge": f">= {tol:g} x paper", "eq": "equal", "factor": f"within x{tol:g}"}[kind]
+
+
+#: The paper's equation labels (LaTeX source) -> published equation numbers, so that a
+#: reader with the PDF can find what a docstring cites ("eq. 27 (``Predictive_controller``)").
+#: Derived by counting the numbered display equations of the source in order (appendix
+#: included: the journal numbers its appendix equations continuously);
+#: ``tests/test_architecture.py`` re-derives it from the source when it is present.
+EQUATION_NUMBERS = {
+    "input_output": 1, "TFdefinition": 2, "PSDcorrection": 3, "correction_TF": 5,
+    "noise_TF": 7, "optimize_SI": 8, "optimize_PC": 9, "modaldecomposition": 11,
+    "orthonormalbasis": 12, "temporal_spatial_variance": 16, "MeanContrast_calculation": 20,
+    "TF_integrator": 25, "Predictive_controller": 27, "SNR-1": 30, "Pixel_PSD_noise": 32,
+    "WFS1": 33, "WFS2": 34, "Covariance_matrix": 36, "Mode_PSD_noise": 37,
+}

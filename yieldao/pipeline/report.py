@@ -297,7 +297,7 @@ def validation_lines(out: Path) -> list:
              "delay, DAC hold, WFS noise) of the optimised controllers on series B, and the "
              "residual OPD frames propagated through the APLC over the band "
              "(`yieldao validate` for the full grid). RMS in pm; `exact` is the "
-             "sampled-data closed form (`yieldao.ao.simulate.sampled_residual_variance`).",
+             "sampled-data closed form (`yieldao.ao.bound.sampled_data_residual_parts`).",
              "", "| controller | V | mode | analytic | simulated | +- | ratio | exact |",
              "|---|---|---|---|---|---|---|---|"]
     for _, r in v.iterrows():

@@ -42,7 +42,7 @@ from ..coronagraph.aplc import make_aplc
 from ..coronagraph.apodizer import DEFAULT_APODIZER, default_apodizer
 from ..coronagraph.products import from_table1
 from ..coronagraph.sensitivity import compute_sensitivity
-from ..defaults import CONTROLLED_MODES, SERIES_NAMES, Config
+from ..defaults import CONTROLLED_MODES, PM, SERIES_NAMES, Config
 from ..errors import InputError, check_choice
 from ..wavefront import make_luvoir_a_pupil, series_modes
 from .residuals import cached_best_rate_residuals
@@ -50,7 +50,7 @@ from .sensors import WFS_KINDS, wfs_for
 
 __all__ = ["ContrastScenario", "SweepTask", "compute_contrast", "write_scenario_yip",
            "series_file_hash", "check_series_grid", "design_grid", "scenario_sweep_compute",
-           "CONTROLLERS", "SYNTHETIC_SERIES"]
+           "CONTROLLERS", "SYNTHETIC_SERIES", "scenario_provenance"]
 
 CONTROLLERS = ("open", "integrator", "predictive", "lqg", "bound")
 SYNTHETIC_SERIES = SERIES_NAMES
@@ -200,10 +200,10 @@ def compute_contrast(scenario: ContrastScenario, config: Config = Config(),
     n_ctrl = res_var.shape[1]
     var = modal_variances(res_var, psd.variance_m2(), sens.n_modes, n_ctrl)
     meta = {"scenario": dataclasses.asdict(scenario), "best_rate_hz": rates.tolist(),
-            "open_loop_rms_pm": (np.sqrt(psd.variance_m2()[:n_ctrl]) * 1e12).tolist(),
-            "total_open_loop_rms_pm": float(np.sqrt(psd.variance_m2().sum()) * 1e12),
+            "open_loop_rms_pm": (np.sqrt(psd.variance_m2()[:n_ctrl]) / PM).tolist(),
+            "total_open_loop_rms_pm": float(np.sqrt(psd.variance_m2().sum()) / PM),
             "residual_total_rms_pm": (np.sqrt(res_var.sum(axis=1)
-                                              + psd.variance_m2()[n_ctrl:].sum()) * 1e12
+                                              + psd.variance_m2()[n_ctrl:].sum()) / PM
                                       ).tolist(),
             "noise_ratio_to_ideal": np.asarray(ratio).tolist(),
             "variances_m2": var.tolist()}
@@ -240,7 +240,18 @@ def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude:
     return write_yield_input_package(
         out_dir, model, diameter_m=pupil.diameter_m,
         inscribed_m=config.telescope.inscribed_diameter_m,
-        provenance={"scenario": scenario.label(), "guide_star_v": float(magnitude)}, **kw)
+        provenance={**scenario_provenance(scenario), "guide_star_v": float(magnitude)},
+        config=config, **kw)
+
+
+def scenario_provenance(scenario: ContrastScenario) -> dict:
+    """Provenance cards of a scenario's products: its label, controller, seed and, for a
+    series given as a file, the file's path and SHA-256 (``SRCNAME`` / ``SRCSHA``)."""
+    out = {"SCENARIO": scenario.label(), "SRCSEED": int(scenario.seed)}
+    digest = series_file_hash(scenario.series)
+    if digest is not None:
+        out.update({"SRCNAME": str(scenario.series), "SRCSHA": digest})
+    return out
 
 
 # ----------------------------------------------------------------------------- sweeps

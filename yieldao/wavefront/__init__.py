@@ -23,6 +23,8 @@ from .pupil import make_luvoir_a_pupil
 from .series import highpass_opd, load_opd_series, write_opd_fits
 from .synthetic import generate_random_segment_series, generate_series, series_spec
 from .table import modes_table
+from .._io import NpzCache, content_key
+from .._io import file_sha256
 
 __all__ = ["Pupil", "OPDSeries", "ModalBasis", "ModalPSD", "make_luvoir_a_pupil",
            "generate_series", "generate_random_segment_series", "series_spec",
@@ -74,12 +76,10 @@ def series_modes(name_or_path: str, config: Config = Config(), *, seed: int = 0,
     """
     import numpy as np
 
-    from .._io import NpzCache, content_key
 
     n_modes = n_modes or config.series.n_modes
     key_src = name_or_path
     if name_or_path not in ("A", "B", "C", "random"):
-        from .._io import file_sha256
         if not Path(name_or_path).is_file():
             raise InputError(f"series {name_or_path!r} is neither A, B, C, random nor an "
                              "existing file")

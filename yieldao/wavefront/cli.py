@@ -7,6 +7,9 @@ from .._io import atomic_path
 from . import (get_series, modal_psd, modes_table, pca_decompose, write_modes_fits,
                write_psd_csv)
 from .plots import plot_modes, plot_psds
+from ..cli import positive_int
+from .._fitsmeta import file_provenance
+from .series import write_opd_fits
 
 COMMAND = "modes"
 HELP = ("wavefront stage: decompose an OPD time series into orthonormal PCA modes and "
@@ -14,7 +17,6 @@ HELP = ("wavefront stage: decompose an OPD time series into orthonormal PCA mode
 
 
 def add_arguments(p):
-    from ..cli import positive_int
     p.add_argument("--series", default="B",
                    help="A, B, C (synthetic LM-like series), random (segment pistons) or a "
                         "FITS/NPY/NPZ cube path (default B)")
@@ -53,7 +55,6 @@ def run(args, config) -> int:
         table.to_csv(tmp, index=False, float_format="%.6g")
     provenance = {"SRCNAME": str(args.series)}
     if args.series not in ("A", "B", "C", "random"):
-        from .._fitsmeta import file_provenance
         provenance.update(file_provenance(args.series, "SRC"))
     else:
         provenance["SRCSEED"] = int(args.seed)
@@ -66,7 +67,6 @@ def run(args, config) -> int:
     plot_modes(basis, out / "modes.png")
     plot_psds(psd, out / "psd.png")
     if args.write_series:
-        from .series import write_opd_fits
         write_opd_fits(series, out / "series.fits", config=config, provenance=provenance)
     print(f"series {series.name}: {series.n_frames} frames at {series.sample_rate_hz:g} Hz, "
           f"total RMS {series.rms_m() * 1e12:.2f} pm")

@@ -17,6 +17,8 @@ import pandas as pd
 from .._io import atomic_path
 from ..errors import InputError
 from .products import ModalBasis, ModalPSD
+from .. import __version__
+from .._fitsmeta import config_hdu, stamp_header
 
 __all__ = ["write_modes_fits", "read_modes_fits", "write_psd_csv", "read_psd_csv"]
 
@@ -29,8 +31,6 @@ def write_modes_fits(basis: ModalBasis, path, provenance: dict | None = None, *,
     goes to a ``CONFIG`` extension (:func:`yieldao._fitsmeta.read_fits_config`)."""
     from astropy.io import fits
 
-    from .. import __version__
-    from .._fitsmeta import config_hdu, stamp_header
     hdr = fits.Header()
     hdr["BUNIT"] = ("", "modes are dimensionless; coefficients in m")
     hdr["DT"] = (float(basis.sample_interval_s), "[s] time between frames")
@@ -55,10 +55,21 @@ def write_modes_fits(basis: ModalBasis, path, provenance: dict | None = None, *,
 
 
 def read_modes_fits(path) -> ModalBasis:
+    """Read a ``modes.fits`` written by :func:`write_modes_fits` (``yieldao modes``): the
+    one reader of that format (the ``ao`` and ``coronagraph`` commands use it)."""
     from astropy.io import fits
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"modes file {str(path)!r} does not exist")
+        raise InputError(f"modes file {str(path)!r} does not exist (run `yieldao modes` first)")
+    try:
+        return _read_modes(fits, path)
+    except InputError:
+        raise
+    except Exception as exc:     # truncated, not FITS, wrong cards: one line, no traceback
+        raise InputError(f"cannot read modes file {str(path)!r}: {exc}") from None
+
+
+def _read_modes(fits, path: Path) -> ModalBasis:
     with fits.open(path, memmap=False) as hdul:
         for ext in ("MASK", "COEFFS", "SVALS"):
             if ext not in hdul:

@@ -4,10 +4,10 @@ The data matrix X has one row per frame and one column per pupil pixel, centred 
 (the static part is left to the initial focal-plane wavefront control, section 3.1). With
 X = U S V^T, the principal components are the rows of V^T (the paper's P = V^T), sorted by
 decreasing singular value. We rescale them to the paper's orthonormal convention (appendix
-eq. ``orthonormalbasis``): Z_i = sqrt(n_pix) V_i, so that the mean over the pupil of
+eq. 12 (``orthonormalbasis``)): Z_i = sqrt(n_pix) V_i, so that the mean over the pupil of
 Z_i Z_j is delta_ij and the coefficients a_i(t) = U_i S_i / sqrt(n_pix) are in metres RMS;
 then the time-averaged spatial variance equals the sum of the coefficient variances (eq.
-``temporal_spatial_variance``).
+16 (``temporal_spatial_variance``)).
 
 Sign convention (deterministic results): each mode's pixel of largest |Z| is positive.
 

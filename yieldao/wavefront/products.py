@@ -151,7 +151,7 @@ class OPDSeries:
 
     def rms_m(self) -> float:
         """Total RMS OPD [m]: sqrt of the time-averaged spatial variance about the temporal
-        mean (paper appendix, eq. ``temporal_spatial_variance``)."""
+        mean (paper appendix, eq. 16 (``temporal_spatial_variance``))."""
         n_pix = int(self.mask.sum())
         mean = np.zeros(n_pix)
         total = 0.0
@@ -168,7 +168,7 @@ class OPDSeries:
 class ModalBasis:
     """PCA decomposition of an OPD series (paper section 2.2, X = U S V^T).
 
-    Modes are orthonormal in the paper's normalisation (appendix ``orthonormalbasis``):
+    Modes are orthonormal in the paper's normalisation (appendix eq. 12, ``orthonormalbasis``):
     the mean over the pupil of Z_i Z_j is delta_ij, so the coefficients are in metres RMS
     and the total variance is the sum of the coefficient variances.
 

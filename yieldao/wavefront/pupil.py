@@ -13,6 +13,8 @@ below at +-12.7 deg from vertical, 0.15 m wide (LUVOIR-A aperture file, M. Bolca
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -91,6 +93,15 @@ def make_luvoir_a_pupil(n_pixels: int = 128, *, with_struts: bool = False,
     n = check_integer("n_pixels", n_pixels, 8, 4096)
     ss = check_integer("supersample", supersample, 1, 32)
     check_positive("strut_width_m", strut_width_m)
+    return _luvoir_a_pupil(n, bool(with_struts), ss, float(strut_width_m), params)
+
+
+@lru_cache(maxsize=16)
+def _luvoir_a_pupil(n: int, with_struts: bool, ss: int, strut_width_m: float,
+                    params: TelescopeParams) -> Pupil:
+    """The pupil of :func:`make_luvoir_a_pupil`, built once per process and argument set
+    (0.5-1 s each at 128 px; the pipeline asks for it in every stage). Its arrays are
+    read-only, so the shared object cannot be changed by a caller."""
     centers = luvoir_a_segment_centers(params)
     diameter = params.circumscribed_diameter_m
     pitch_px = diameter / n
@@ -120,6 +131,8 @@ def make_luvoir_a_pupil(n_pixels: int = 128, *, with_struts: bool = False,
     votes = counts[:, :n_seg].T.reshape(n_seg, n, n)
     index = np.where(transmission > 0, votes.argmax(axis=0), -1).astype(np.int16)
     circum = params.segment_flat_to_flat_m / np.sqrt(3.0)
+    for arr in (transmission, index, centers):
+        arr.setflags(write=False)
     return Pupil(transmission=transmission, segment_index=index, segment_centers_m=centers,
                  pixel_scale_m=pitch_px, segment_circumradius_m=circum,
                  name="LUVOIR-A" + (" with struts" if with_struts else ""))

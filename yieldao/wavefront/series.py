@@ -17,6 +17,8 @@ import numpy as np
 from ..errors import InputError, check_choice, check_in_range, check_integer, check_positive
 from .._io import atomic_path
 from .products import OPDSeries
+from .. import __version__
+from .._fitsmeta import config_hdu, stamp_header
 
 __all__ = ["load_opd_series", "write_opd_fits", "highpass_opd", "highpass_response"]
 
@@ -258,8 +260,6 @@ def write_opd_fits(series: OPDSeries, path, overwrite: bool = True, *, config=No
     """
     from astropy.io import fits
 
-    from .. import __version__
-    from .._fitsmeta import config_hdu, stamp_header
 
     path = Path(path)
     if path.exists() and not overwrite:

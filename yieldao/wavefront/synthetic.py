@@ -19,7 +19,7 @@ later stage can run on the embedded defaults:
   1 and 3, C mode 2) are pure phasing and stay below the paper's value (the compact model
   cannot reach 1e-10 mean for 10 pm spread over the dark hole). B mode 2 (|dE|^2 ~ 0) is a
   smooth pattern. Modes are piston-free and orthonormal over the pupil (paper appendix,
-  eq. ``orthonormalbasis``: the mean over the pupil of Z_i Z_j is delta_ij).
+  eq. 12 (``orthonormalbasis``): the mean over the pupil of Z_i Z_j is delta_ij).
 * **Temporal coefficients** have one-sided PSDs following power laws of exponent between
   -1.5 and -2 (section 2.2) plus damped-oscillator vibration lines: B has a 16.5 Hz line in
   modes 1 and 3 carrying 20 % of the total variance and a 0.9 Hz line in mode 2; C has
@@ -53,7 +53,7 @@ default) draws the structural modes, i.e. "the telescope".
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -479,7 +479,3 @@ def generate_random_segment_series(*, seed: int = 0, n_frames: int = 8000,
             "total_rms_pm": spec.total_rms_m * rms_scale / PM}
     return OPDSeries(opd, mask, 1.0 / sample_rate_hz, name="random", metadata=meta)
 
-
-def with_highpass(spec: SeriesSpec, highpass_hz: float) -> SeriesSpec:
-    """The same spec with another low-frequency cut-off."""
-    return replace(spec, highpass_hz=float(highpass_hz))

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..defaults import MAS_PER_RAD, PARSEC_M
 from ..errors import InputError
 
 __all__ = ["StarCatalog", "load_catalog", "default_catalog_path", "exclude_close_binaries",
@@ -248,7 +249,7 @@ def load_catalog(path=None, *, require_teff: bool = True) -> StarCatalog:
     ang = data["angular_diameter_mas"]
     fill = ~np.isfinite(ang) & np.isfinite(data["radius_rsun"])
     ang[fill] = (2 * data["radius_rsun"][fill] * 6.957e8
-                 / (data["distance_pc"][fill] * 3.085677581491367e16) * 206264806.2470964)
+                 / (data["distance_pc"][fill] * PARSEC_M) * MAS_PER_RAD)
 
     checks = [
         ("distance_pc", lambda x: np.isfinite(x) & (x >= MIN_DISTANCE_PC),

@@ -20,6 +20,10 @@ from pathlib import Path
 
 from .._io import atomic_path
 from ..errors import InputError
+from ..contrast.fits_io import from_fits
+from .catalog import load_catalog
+from .plots import plot_relative_yield, plot_targets
+from .scenarios import allocation_table, prepare, run_scenarios, summary_table
 
 COMMAND = "yield"
 HELP = ("AYO-style EEC yield: completeness with a noise floor proportional to the raw "
@@ -59,10 +63,6 @@ def _floats(text: str, name: str):
 
 
 def run(args, config) -> int:
-    from ..contrast.fits_io import from_fits
-    from .catalog import load_catalog
-    from .plots import plot_relative_yield, plot_targets
-    from .scenarios import allocation_table, prepare, run_scenarios, summary_table
 
     p = config.yields
     if args.planets is not None:

@@ -1,12 +1,14 @@
-"""Synthetic contrast maps for tests, benchmarks and demonstrations of the yield engine.
+"""Analytic contrast maps for exercising the yield engine alone (tests, benchmarks,
+teaching), without running the wavefront, AO and coronagraph stages.
 
-These are *not* results of the contrast stage: they are smooth maps shaped like the
-paper's case (section 4.2-4.3): a static APLC dark hole of ~1e-10, a dynamic part that an
-AO loop keeps small for a bright guide star and that grows with magnitude as the WFS
-photon noise grows (residual ~ N_ph^-alpha), capped at the open-loop level of a ~100 pm
-RMS series C (Table 1 modes in quadrature); the core throughput ~0.3 falls inside
-~4 lambda/D. The AO-corrected level vs magnitude is a guess (power law) until the AO and
-contrast stages deliver real maps.
+These are *not* results of the contrast stage (``yieldao contrast`` and the demo give
+those): they are smooth maps shaped like the paper's case (section 4.2-4.3): a static
+APLC dark hole of ~1e-10, a dynamic part that an AO loop keeps small for a bright guide
+star and that grows with magnitude as the WFS photon noise grows (residual ~
+N_ph^-alpha, an assumed power law), capped at the open-loop level of a ~100 pm RMS
+series C (Table 1 modes in quadrature); the core throughput ~0.3 falls inside ~4 lambda/D.
+Their value is that every number is known in closed form, so the yield tests can check
+the engine against hand calculations.
 """
 from __future__ import annotations
 

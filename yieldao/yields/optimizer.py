@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._solvers import quiet_highs
 from ..defaults import SECONDS_PER_DAY, SECONDS_PER_YEAR, YieldParams
 from ..errors import InputError, check_finite
 from .completeness import CompletenessCurves
@@ -201,6 +202,7 @@ def allocate(curves: CompletenessCurves, p: YieldParams = YieldParams(),
     attempts = [(solver, {"presolve": "off"} if solver.upper() == "HIGHS" else {})]
     attempts += [(solver, {}), ("CLARABEL", {})]
     errors = []
+    quiet_highs()      # no HiGHS banner on the command's stdout
     for name, opts in attempts:
         try:
             prob.solve(solver=name, **opts)
