@@ -14,13 +14,14 @@ import pandas as pd
 from _common import setup
 from yieldao._plotting import pyplot, save_figure
 from yieldao.pipeline.demo import contrast_stage, run_yields_cached
+from yieldao.pipeline.scenario import PAPER_RATES_HZ, WFS_NPIX
 
 out, cache, cfg, s, mags, _ = setup(__doc__.splitlines()[0], "studies-out/floor")
 _, by, _, _ = contrast_stage(out, cfg, s, mags, cache)
 params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star)
 floors = (0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0)
-pred = by["C", "predictive", (100.0, 1000.0), 64]
-open_ = by["C", "open", (100.0, 1000.0), 64]
+pred = by["C", "predictive", PAPER_RATES_HZ, WFS_NPIX]
+open_ = by["C", "open", PAPER_RATES_HZ, WFS_NPIX]
 summ, _ = run_yields_cached(pred, open_, params, floors, np.array([-4.0]),
                             ("stable", "lgs", "no-ao", "ngs"), cache)
 rows = []

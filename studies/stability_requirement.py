@@ -16,7 +16,8 @@ import pandas as pd
 
 from _common import setup
 from yieldao._plotting import pyplot, save_figure
-from yieldao.pipeline.scenario import ContrastScenario, compute_contrast
+from yieldao.pipeline.scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario,
+                                       compute_contrast)
 from yieldao.pipeline.demo import run_yields_cached
 
 out, cache, cfg, s, mags, args = setup(__doc__.splitlines()[0], "studies-out/stability")
@@ -25,7 +26,7 @@ params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star
 scales = (0.05, 0.1, 0.2, 0.35, 0.6, 1.0)
 rows = []
 for k in scales:
-    maps = {c: compute_contrast(ContrastScenario("C", c, (100.0, 1000.0), 64, tuple(mags),
+    maps = {c: compute_contrast(ContrastScenario("C", c, PAPER_RATES_HZ, WFS_NPIX, tuple(mags),
                                                  rms_scale=k), cfg, cache_dir=cache)
             for c in ("open", "predictive")}
     summ, _ = run_yields_cached(maps["predictive"], maps["open"], params, (floor,),

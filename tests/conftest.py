@@ -10,16 +10,20 @@ def shared_cache(tmp_path_factory):
 
 
 #: Reduced main job: 1600 frames (4 s) on the 128-pixel pupil, magnitudes -4..10 every 2,
-#: WFS sampling 64 px only for Fig. 12, 300 EECs per star (used by the end-to-end and the
-#: regression tests).
+#: WFS sampling 64 px only for Fig. 12, 300 EECs per star, a time-domain check of 8000
+#: frames and 100 pupil frames (used by the end-to-end and the regression tests).
 def reduced_demo_inputs():
     from yieldao.config import apply_overrides
     from yieldao.defaults import Config
     from yieldao.pipeline import DemoSettings
+    from yieldao.pipeline.validate import ValidationSettings
     cfg = apply_overrides(Config(), ["series.n_frames=1600", "series.n_modes=24",
                                      "loop.magnitude_max=10", "loop.magnitude_step=2"])
     settings = DemoSettings(n_planets_per_star=300, yield_magnitude_step=2.0,
-                            npix_sweep=(64,), compare_series_yields=False)
+                            npix_sweep=(64,), compare_series_yields=False,
+                            validation=ValidationSettings(n_frames=8000, n_realisations=2,
+                                                          n_pupil_frames=100,
+                                                          n_truncation_frames=100))
     return cfg, settings
 
 

@@ -119,7 +119,7 @@ def _write_residual_psd(path, psd, res, magnitude, loop):
     """One-sided PSDs before/after correction at the magnitude nearest ``magnitude``."""
     import pandas as pd
 
-    i = int(np.argmin(np.abs(res.magnitudes - magnitude)))
+    i = res.magnitude_index(magnitude)
     f, before, after = residual_psd(psd, res, i, loop)
     cols = {"freq_hz": f}
     for k in range(psd.n_modes):

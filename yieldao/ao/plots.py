@@ -75,7 +75,7 @@ def plot_residuals_vs_magnitude(path, results, n_modes_shown: int = 8, reference
 def plot_psd_before_after(path, psd, result, magnitude: float, n_modes: int = 3,
                           loop: LoopParams = LoopParams()):
     """PSDs of the first modes before and after correction at one magnitude (as Fig. 8)."""
-    i = int(np.argmin(np.abs(result.magnitudes - magnitude)))
+    i = result.magnitude_index(magnitude)
     f, before, after = residual_psd(psd, result, i, loop)
     n = min(n_modes, psd.n_modes)
     plt, (fig, axes) = _figure(1, n, figsize=(4.5 * n, 3.8), squeeze=False)

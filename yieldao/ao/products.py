@@ -112,6 +112,10 @@ class ModalResiduals:
     def n_modes(self) -> int:
         return self.open_loop_variance_m2.size
 
+    def magnitude_index(self, magnitude: float) -> int:
+        """Index of the grid magnitude nearest ``magnitude``."""
+        return int(np.argmin(np.abs(self.magnitudes - float(magnitude))))
+
     @property
     def gain(self) -> np.ndarray:
         """``a_0`` (the integrator gain for the integrator) (n_mag, n_modes)."""

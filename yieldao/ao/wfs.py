@@ -162,7 +162,8 @@ def bin_to_detector(images, n_pix: int) -> np.ndarray:
 def zernike_interaction_matrix(modes, mask, transmission, n_pix: int, apodizer=None,
                                dot_diameter_lod: float = 1.06,
                                phase_shift_rad: float = np.pi / 2, n_focal: int = 64):
-    """Linear Zernike-WFS interaction matrix of spatial modes (eqs. 33 (``WFS1``)-``Covariance_matrix``).
+    """Linear Zernike-WFS interaction matrix of spatial modes (eqs. 33 (``WFS1``) to
+    36 (``Covariance_matrix``)).
 
     Model (own MFT, :mod:`yieldao._fourier`): the pupil field ``E = A e^{i phi}`` with
     amplitude ``A = transmission x apodizer`` is filtered by a focal-plane dot of diameter

@@ -127,6 +127,10 @@ class ContrastMap:
         if np.any(np.asarray(self.raw_contrast) <= 0):
             raise InputError("raw_contrast must be > 0 everywhere (log interpolation)")
 
+    def magnitude_index(self, magnitude: float) -> int:
+        """Index of the grid magnitude nearest ``magnitude``."""
+        return int(np.argmin(np.abs(self.magnitudes - float(magnitude))))
+
     @property
     def has_photometry(self) -> bool:
         """True when every photometric field the yield stage needs is present."""

@@ -14,7 +14,7 @@ import numpy as np
 
 from .._io import atomic_path, atomic_write_bytes
 from ..errors import InputError
-from ..wavefront.io import read_modes_fits
+from ..wavefront.io import read_spatial_modes_fits
 from ..wavefront.pupil import make_luvoir_a_pupil
 from ..wavefront.pca import pca_decompose
 from ..wavefront.synthetic import generate_series
@@ -50,13 +50,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR")
 
 
-def _read_modes_fits(path: Path):
-    """(modes (n, N, N), mask (N, N) bool, coefficients (n, T), series name) of a
-    ``modes.fits`` (:func:`yieldao.wavefront.read_modes_fits`, the one reader)."""
-    basis = read_modes_fits(path)
-    return basis.modes, np.asarray(basis.mask, bool), basis.coefficients_m, basis.name
-
-
 def _pupil(n_pixels: int):
     return make_luvoir_a_pupil(n_pixels, with_struts=False)
 
@@ -64,7 +57,7 @@ def _pupil(n_pixels: int):
 def _inputs(args):
     """(pupil, modes, coefficients or None, series name)."""
     if args.modes:
-        modes, mask, coeffs, series = _read_modes_fits(Path(args.modes) / "modes.fits")
+        modes, mask, coeffs, series = read_spatial_modes_fits(Path(args.modes) / "modes.fits")
         pupil = _pupil(mask.shape[0])
         trans = np.asarray(getattr(pupil, "transmission", pupil))
         if not np.array_equal(trans > 0, mask):

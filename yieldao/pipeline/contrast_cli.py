@@ -12,7 +12,8 @@ from ..contrast.products import map_from_arrays
 from ..errors import InputError
 from .contrast_outputs import write_contrast_outputs
 from .scenario import (CONTROLLERS, SYNTHETIC_SERIES, ContrastScenario, SweepTask,
-                       design_grid, scenario_sweep_compute, series_file_hash,
+                       design_grid, figure12_scenarios, figure13_scenarios,
+                       scenario_sweep_compute, series_file_hash,
                        write_scenario_yip)
 from .sweep import check_scheduler_reachable, run_sweep
 from ..cli import float_list, int_list, positive_int
@@ -94,13 +95,11 @@ def scenarios_from_args(args, config):
                                              args.npix)]
     fig12 = []
     if args.figure12:
-        fig12 = [ContrastScenario("C", "predictive", (r,), n, mags, wfs=args.wfs,
-                                  sensitivity=args.sensitivity, seed=args.seed)
-                 for n in config.wfs.pixels_sweep for r in (100.0, 1000.0)]
+        fig12 = figure12_scenarios(mags, config.wfs.pixels_sweep, args.seed, wfs=args.wfs,
+                                   sensitivity=args.sensitivity)
     fig13 = []
     if args.figure13:
-        fig13 = [ContrastScenario("random", "predictive", (1000.0,), 64, mags, wfs=args.wfs,
-                                  seed=args.seed)]
+        fig13 = figure13_scenarios(mags, args.seed, with_open_loop=False, wfs=args.wfs)
     seen, out = set(), []
     for sc in base + fig12 + fig13:
         if sc not in seen:

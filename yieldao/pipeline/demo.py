@@ -40,15 +40,11 @@ from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary
 from .contrast_outputs import write_contrast_outputs
 from .report import write_report
 from .residuals import cached_residuals
-from .scenario import ContrastScenario, SweepTask, scenario_sweep_compute
+from .scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask,
+                       figure12_scenarios, figure13_scenarios, scenario_sweep_compute)
 from .sensors import wfs_for
 from .sweep import run_sweep
-from .validate import DEMO_VALIDATION, demo_validation
-
-#: The paper's AO configuration of Figs. 10 and 11 (section 4.2): best of 100 Hz and 1 kHz
-#: per magnitude, 64 WFS pixels across the pupil.
-PAPER_RATES_HZ = (100.0, 1000.0)
-WFS_NPIX = 64
+from .validate import DEMO_VALIDATION, ValidationSettings, demo_validation
 
 __all__ = ["DemoSettings", "run_demo", "wavefront_stage", "ao_stage", "contrast_stage",
            "yield_stage", "contrast_scenarios", "run_yields_cached"]
@@ -65,6 +61,8 @@ class DemoSettings:
     scheduler: str | None = None
     n_workers: int | None = None
     compare_series_yields: bool = True
+    #: Sizes of the time-domain check (None: ``validate.DEMO_VALIDATION``).
+    validation: ValidationSettings | None = None
 
     @classmethod
     def full(cls) -> "DemoSettings":
@@ -197,11 +195,6 @@ def _paper(by, series: str, controller: str):
     return by[series, controller, PAPER_RATES_HZ, WFS_NPIX]
 
 
-def _nearest(grid, value) -> int:
-    """Index of the grid magnitude nearest ``value``."""
-    return int(np.argmin(np.abs(np.asarray(grid) - value)))
-
-
 def _faintest(mags, mask):
     idx = np.flatnonzero(mask)
     return float(mags[idx.max()]) if idx.size else None
@@ -247,10 +240,8 @@ def contrast_scenarios(mags, s: DemoSettings):
     # the best possible linear controller (issue 11, beyond the paper), reference of Fig. 10
     base += [ContrastScenario(series, "bound", PAPER_RATES_HZ, WFS_NPIX, mags, seed=s.seed)
              for series in ("B", "C")]
-    fig12 = [ContrastScenario("C", "predictive", (r,), n, mags, seed=s.seed)
-             for n in s.npix_sweep for r in PAPER_RATES_HZ]
-    fig13 = [ContrastScenario("random", "predictive", (1000.0,), WFS_NPIX, mags, seed=s.seed),
-             ContrastScenario("random", "open", (1000.0,), WFS_NPIX, mags, seed=s.seed)]
+    fig12 = figure12_scenarios(mags, s.npix_sweep, s.seed)
+    fig13 = figure13_scenarios(mags, s.seed)
     return base, fig12, fig13
 
 
@@ -270,7 +261,7 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
         for ctrl in ("open", "integrator", "predictive"):
             m = _paper(by, series, ctrl)
             for v in (0.0, 5.0, 10.0):
-                i = _nearest(m.magnitudes, v)
+                i = m.magnitude_index(v)
                 rows.append({"series": series, "controller": ctrl, "magnitude": v,
                              "residual_rms_pm": m.metadata["residual_total_rms_pm"][i],
                              "open_loop_rms_pm": m.metadata["total_open_loop_rms_pm"],
@@ -283,7 +274,7 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
     b_ol = _paper(by, "B", "open")
     c_pred = _paper(by, "C", "predictive")
     c_int = _paper(by, "C", "integrator")
-    i0, i5, im4, i3 = (_nearest(mags, v) for v in (0.0, 5.0, -4.0, 3.0))
+    i0, i5, im4, i3 = (c_ol.magnitude_index(v) for v in (0.0, 5.0, -4.0, 3.0))
     c128 = by.get(("C", "predictive", (100.0,), 128))
     rnd = by["random", "predictive", (1000.0,), WFS_NPIX]
     a_ol = _paper(by, "A", "open")
@@ -446,12 +437,12 @@ def validation_stage(out: Path, cfg: Config, s: DemoSettings, cache: str) -> dic
     The check is a pure function of the configuration and the seed: its numbers are
     cached by content and the run is skipped when its tables are already in ``out``."""
     folder = out / "validation"
-    key = content_key("demo_validation", cfg, s.seed, repr(DEMO_VALIDATION))
+    key = content_key("demo_validation", cfg, s.seed, repr(DEMO_VALIDATION), s.validation)
     c = NpzCache(cache)
     got = c.get("validation", key)
     if got is not None and (folder / "validation.csv").is_file():
         return json.loads(str(got["numbers_json"]))
-    numbers = demo_validation(folder, cfg, s.seed, cache_dir=cache)
+    numbers = demo_validation(folder, cfg, s.seed, cache_dir=cache, settings=s.validation)
     c.put("validation", key, {"numbers_json": np.array(json.dumps(numbers, default=float))})
     return numbers
 

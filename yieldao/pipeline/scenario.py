@@ -50,10 +50,15 @@ from .sensors import WFS_KINDS, wfs_for
 
 __all__ = ["ContrastScenario", "SweepTask", "compute_contrast", "write_scenario_yip",
            "series_file_hash", "check_series_grid", "design_grid", "scenario_sweep_compute",
-           "CONTROLLERS", "SYNTHETIC_SERIES", "scenario_provenance"]
+           "CONTROLLERS", "SYNTHETIC_SERIES", "scenario_provenance", "figure12_scenarios",
+           "figure13_scenarios", "PAPER_RATES_HZ", "WFS_NPIX"]
 
 CONTROLLERS = ("open", "integrator", "predictive", "lqg", "bound")
 SYNTHETIC_SERIES = SERIES_NAMES
+#: The paper's AO configuration of Figs. 10 and 11 (section 4.2): best of 100 Hz and 1 kHz
+#: per magnitude, 64 WFS pixels across the pupil.
+PAPER_RATES_HZ = (100.0, 1000.0)
+WFS_NPIX = 64
 
 
 @dataclass(frozen=True)
@@ -252,6 +257,20 @@ def scenario_provenance(scenario: ContrastScenario) -> dict:
     if digest is not None:
         out.update({"SRCNAME": str(scenario.series), "SRCSHA": digest})
     return out
+
+
+# ----------------------------------------------------------------------------- the paper's
+def figure12_scenarios(magnitudes, npix_sweep=(8, 16, 32, 64, 128), seed: int = 0, **kw):
+    """Fig. 12: series C, predictive, each WFS sampling at 100 Hz and at 1 kHz apart."""
+    return [ContrastScenario("C", "predictive", (r,), int(n), tuple(magnitudes), seed=seed, **kw)
+            for n in npix_sweep for r in PAPER_RATES_HZ]
+
+
+def figure13_scenarios(magnitudes, seed: int = 0, with_open_loop: bool = True, **kw):
+    """Fig. 13: random segment motions, predictive at 1 kHz, 64 px (and its open loop)."""
+    ctrls = ("predictive", "open") if with_open_loop else ("predictive",)
+    return [ContrastScenario("random", c, (1000.0,), WFS_NPIX, tuple(magnitudes), seed=seed, **kw)
+            for c in ctrls]
 
 
 # ----------------------------------------------------------------------------- sweeps

@@ -286,14 +286,16 @@ DEMO_VALIDATION = dict(controllers=("integrator", "predictive"), magnitudes=(-4.
                                                    n_truncation_frames=300))
 
 
-def demo_validation(out_dir, config: Config = Config(), seed: int = 0, cache_dir=None) -> dict:
-    """The reduced check run by ``yieldao demo`` on series B (tables in ``out_dir``).
+def demo_validation(out_dir, config: Config = Config(), seed: int = 0, cache_dir=None,
+                    settings: ValidationSettings | None = None) -> dict:
+    """The reduced check run by ``yieldao demo`` on series B (tables in ``out_dir``);
+    ``settings`` default ``DEMO_VALIDATION["settings"]``.
 
     Returns the numbers the report quotes: worst per-mode and total RMS ratios, contrast
     ratios and the truncation check.
     """
     d = DEMO_VALIDATION
-    s = dataclasses.replace(d["settings"], seed=seed)
+    s = dataclasses.replace(d["settings"] if settings is None else settings, seed=seed)
     r = run_validation("B", d["controllers"], d["magnitudes"], out_dir, config, s,
                        cache_dir=cache_dir, n_psd_figures=1)
     v = r["validation"]

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from astropy.io import fits
 
 from .._io import atomic_path
 from ..errors import InputError
@@ -20,7 +21,8 @@ from .products import ModalBasis, ModalPSD
 from .. import __version__
 from .._fitsmeta import config_hdu, stamp_header
 
-__all__ = ["write_modes_fits", "read_modes_fits", "write_psd_csv", "read_psd_csv"]
+__all__ = ["write_modes_fits", "read_modes_fits", "read_spatial_modes_fits", "write_psd_csv",
+           "read_psd_csv"]
 
 
 def write_modes_fits(basis: ModalBasis, path, provenance: dict | None = None, *,
@@ -29,8 +31,6 @@ def write_modes_fits(basis: ModalBasis, path, provenance: dict | None = None, *,
     of the input cube); DATE (UTC), ORIGIN, YAOVERS and CREATOR (package version) are
     always written, and ``config`` (a :class:`~yieldao.defaults.Config` or TOML text)
     goes to a ``CONFIG`` extension (:func:`yieldao._fitsmeta.read_fits_config`)."""
-    from astropy.io import fits
-
     hdr = fits.Header()
     hdr["BUNIT"] = ("", "modes are dimensionless; coefficients in m")
     hdr["DT"] = (float(basis.sample_interval_s), "[s] time between frames")
@@ -54,34 +54,61 @@ def write_modes_fits(basis: ModalBasis, path, provenance: dict | None = None, *,
     return path
 
 
+def _spatial(hdul, path):
+    names = {h.name for h in hdul}
+    if "MASK" not in names:
+        raise InputError(f"{path}: missing extension 'MASK'")
+    modes = np.array(hdul[0].data, dtype=float)
+    mask = np.array(hdul["MASK"].data).astype(bool)
+    if modes.ndim != 3 or modes.shape[1:] != mask.shape:
+        raise InputError(f"{path}: modes of shape {modes.shape} do not match the mask "
+                         f"{mask.shape}")
+    coeffs = np.array(hdul["COEFFS"].data, dtype=float) if "COEFFS" in names else None
+    return modes, mask, coeffs, str(hdul[0].header.get("SERIES", ""))
+
+
+def _basis(hdul, path):
+    modes, mask, coeffs, name = _spatial(hdul, path)
+    for ext in ("COEFFS", "SVALS"):
+        if ext not in hdul:
+            raise InputError(f"{path.name} has no {ext} extension: not a yieldao modes file")
+    h = hdul[0].header
+    return ModalBasis(modes=modes, coefficients_m=coeffs,
+                      singular_values=np.array(hdul["SVALS"].data["singular_value"]),
+                      variance_fraction=np.array(hdul["SVALS"].data["variance_fraction"]),
+                      mask=mask, sample_interval_s=float(h["DT"]),
+                      total_variance_m2=float(h["TOTVAR"]), name=name)
+
+
+def read_spatial_modes_fits(path):
+    """Spatial modes of a ``modes.fits``: ``(modes (n, N, N), mask (N, N) bool,
+    coefficients (n, T) or None, series name)``.
+
+    Needs only the primary image and the ``MASK`` extension, so a hand-made file of modes
+    works where the time series is not needed (the ``coronagraph`` command);
+    :func:`read_modes_fits` reads the whole :class:`ModalBasis`. Any unreadable file is an
+    :class:`~yieldao.errors.InputError` naming it.
+    """
+    return _with_modes_file(path, _spatial)
+
+
 def read_modes_fits(path) -> ModalBasis:
-    """Read a ``modes.fits`` written by :func:`write_modes_fits` (``yieldao modes``): the
-    one reader of that format (the ``ao`` and ``coronagraph`` commands use it)."""
-    from astropy.io import fits
+    """Read a ``modes.fits`` written by :func:`write_modes_fits` (``yieldao modes``) back
+    into a :class:`ModalBasis` (the ``ao`` command's ``--modes``)."""
+    return _with_modes_file(path, _basis)
+
+
+def _with_modes_file(path, read):
     path = Path(path)
     if not path.is_file():
         raise InputError(f"modes file {str(path)!r} does not exist (run `yieldao modes` first)")
     try:
-        return _read_modes(fits, path)
+        with fits.open(path, memmap=False) as hdul:
+            return read(hdul, path)
     except InputError:
         raise
     except Exception as exc:     # truncated, not FITS, wrong cards: one line, no traceback
         raise InputError(f"cannot read modes file {str(path)!r}: {exc}") from None
-
-
-def _read_modes(fits, path: Path) -> ModalBasis:
-    with fits.open(path, memmap=False) as hdul:
-        for ext in ("MASK", "COEFFS", "SVALS"):
-            if ext not in hdul:
-                raise InputError(f"{path.name} has no {ext} extension: not a yieldao modes file")
-        h = hdul[0].header
-        return ModalBasis(modes=np.array(hdul[0].data, dtype=float),
-                          coefficients_m=np.array(hdul["COEFFS"].data, dtype=float),
-                          singular_values=np.array(hdul["SVALS"].data["singular_value"]),
-                          variance_fraction=np.array(hdul["SVALS"].data["variance_fraction"]),
-                          mask=np.array(hdul["MASK"].data).astype(bool),
-                          sample_interval_s=float(h["DT"]),
-                          total_variance_m2=float(h["TOTVAR"]), name=str(h.get("SERIES", "")))
 
 
 def write_psd_csv(psd: ModalPSD, path) -> Path:

@@ -1,0 +1,55 @@
+"""Main-job speed: ``yieldao demo`` cold (empty cache) and warm (same folder again), with
+the wall time of each stage and the peak memory (targets of issue 14: cold <= 150 s,
+warm <= 10 s on 2 cores; the full-size demo takes longer, see the closing notes).
+
+    python benchmarks/demo.py [--reduced] [--out DIR]
+
+``--reduced`` runs the CI's reduced demo (tests/conftest.py: 1600 frames, magnitudes every
+2, 300 EECs per star, a short time-domain check) instead of the default one.
+"""
+from __future__ import annotations
+
+import argparse
+import resource
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from yieldao.defaults import Config
+from yieldao.pipeline import DemoSettings, run_demo
+
+
+def _inputs(reduced: bool):
+    if not reduced:
+        return Config(), DemoSettings()
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from conftest import reduced_demo_inputs  # the CI's own reduced sizes
+    return reduced_demo_inputs()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reduced", action="store_true")
+    ap.add_argument("--out", default=None, help="folder (default: a temporary one, removed)")
+    args = ap.parse_args(argv)
+    cfg, settings = _inputs(args.reduced)
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="yieldao-bench-"))
+    try:
+        for label in ("cold", "warm"):
+            t0 = time.perf_counter()
+            numbers = run_demo(out, cfg, settings, progress=False)
+            wall = time.perf_counter() - t0
+            stages = ", ".join(f"{k} {v:.1f} s" for k, v in numbers["stage_times_s"].items())
+            print(f"{label}: {wall:.1f} s ({stages}; validation and report "
+                  f"{wall - sum(numbers['stage_times_s'].values()):.1f} s)")
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"peak resident memory {peak:.0f} MB")
+    finally:
+        if not args.out:
+            shutil.rmtree(out, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
