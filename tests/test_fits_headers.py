@@ -249,3 +249,29 @@ def test_modes_cli_records_config_and_input_hash(tmp_path, capsys):
     for name in ("modes.fits", "series.fits"):
         check_meta(tmp_path / "m" / name, config=cfg,
                    provenance={"SRCNAME": str(cube), "SRCSHA": sha})
+
+
+def test_contrast_map_ao_fields_round_trip_with_units(tmp_path):
+    """Issue 14: the AO result of a scenario travels as typed fields (residual RMS, loop
+    rate, open-loop RMS, per-mode variances), in FITS (units m, Hz, m2) and in NPZ form."""
+    from yieldao.contrast.fits_io import from_fits, to_fits
+    from yieldao.contrast.products import ContrastMap, map_from_arrays, map_to_arrays
+    cmap = ContrastMap(separation_lod=np.array([3.0, 4.0, 5.0]), magnitudes=np.array([0.0, 5.0]),
+                       raw_contrast=np.full((2, 3), 1e-10), static_contrast=np.full(3, 5e-11),
+                       core_throughput=np.full(3, 0.3), core_area_lod2=np.full(3, 0.4),
+                       residual_rms_m=np.array([2.3e-11, 6.1e-11]),
+                       loop_rate_hz=np.array([1000.0, 100.0]), open_loop_rms_m=1.14e-10,
+                       modal_variances_m2=np.array([[1e-22, 2e-22], [3e-22, 4e-22]]))
+    path = to_fits(cmap, tmp_path / "ao.fits")
+    units = check_units(path)
+    assert ("MAGNITUDES", "TUNIT2", "m") in units and ("MAGNITUDES", "TUNIT3", "Hz") in units
+    assert ("VARIANCES", "BUNIT", "m2") in units
+    for back in (from_fits(path), map_from_arrays(map_to_arrays(cmap))):
+        for name in ("residual_rms_m", "loop_rate_hz", "modal_variances_m2"):
+            np.testing.assert_array_equal(getattr(back, name), getattr(cmap, name), err_msg=name)
+        assert back.open_loop_rms_m == cmap.open_loop_rms_m
+    with pytest.raises(InputError, match="residual_rms_m"):
+        ContrastMap(separation_lod=np.array([3.0]), magnitudes=np.array([0.0, 5.0]),
+                    raw_contrast=np.ones((2, 1)), static_contrast=np.ones(1),
+                    core_throughput=np.ones(1), core_area_lod2=np.ones(1),
+                    residual_rms_m=np.ones(3))

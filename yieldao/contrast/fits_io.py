@@ -18,7 +18,10 @@ Primary HDU
     the TTYPE comment (files of earlier versions, with TUNIT 'lambda/D', still read).
 ``MAGNITUDES`` binary table
     magnitude [mag] (guide-star V magnitude); dark_hole_mean (normalised intensity,
-    per magnitude) when the map has it. Header STATDHM = static_dark_hole_mean.
+    per magnitude), residual_rms [m] and loop_rate [Hz] when the map has them. Header
+    STATDHM = static_dark_hole_mean, OLRMS = open_loop_rms_m [m].
+``VARIANCES`` image (when the map has them)
+    modal_variances_m2 (NAXIS1 = mode, NAXIS2 = magnitude), BUNIT 'm2'.
 ``CONFIG`` binary table (when written with a configuration)
     The configuration TOML, one line per row (:func:`yieldao._fitsmeta.read_fits_config`).
 
@@ -46,6 +49,8 @@ _SEP_COLUMNS = (("separation_lod", "[lambda/D] angular separation"),
                 ("core_throughput", "core throughput (fraction)"),
                 ("core_area_lod2", "[(lambda/D)^2] photometric aperture area"))
 #: TUNITs accepted on reading (yieldao <= 0.1.0 wrote the lambda/D forms).
+#: Optional per-magnitude AO columns of MAGNITUDES (name, FITS unit).
+_AO_COLUMNS = (("residual_rms", "m", "residual_rms_m"), ("loop_rate", "Hz", "loop_rate_hz"))
 _LEGACY_UNITS = {"separation_lod": {"", "lambda/D"}, "core_area_lod2": {"", "(lambda/D)^2"}}
 
 
@@ -108,12 +113,27 @@ def to_fits(cmap: ContrastMap, path, *, config=None, provenance: dict | None = N
     sdhm = getattr(cmap, "static_dark_hole_mean", None)
     if sdhm is not None:
         h["STATDHM"] = (float(sdhm), "dark-hole mean of |E0|^2")
+    for name, unit, field in _AO_COLUMNS:
+        v = getattr(cmap, field)
+        if v is not None:
+            mag_cols.append(fits.Column(name=name, format="D", unit=unit,
+                                        array=np.asarray(v, dtype=np.float64)))
+    if cmap.open_loop_rms_m is not None:
+        h["OLRMS"] = (float(cmap.open_loop_rms_m), "[m] open-loop RMS of the series")
     mag = fits.BinTableHDU.from_columns(mag_cols, name="MAGNITUDES")
-    mag.header["TTYPE1"] = ("magnitude", "guide-star V magnitude")
-    if dhm is not None:
-        mag.header["TTYPE2"] = ("dark_hole_mean", "dark-hole mean normalised intensity")
+    titles = {"magnitude": "guide-star V magnitude",
+              "dark_hole_mean": "dark-hole mean normalised intensity",
+              "residual_rms": "[m] total post-AO residual RMS",
+              "loop_rate": "[Hz] loop rate used (0 = no AO)"}
+    for i, col in enumerate(mag.columns, start=1):
+        mag.header[f"TTYPE{i}"] = (col.name, titles[col.name])
     stamp_header(h, provenance)
-    hdus = [prim, sep, mag] + ([config_hdu(config)] if config is not None else [])
+    hdus = [prim, sep, mag]
+    if cmap.modal_variances_m2 is not None:
+        var = fits.ImageHDU(np.asarray(cmap.modal_variances_m2, np.float64), name="VARIANCES")
+        var.header["BUNIT"] = ("m2", "per-mode variance entering the contrast")
+        hdus.append(var)
+    hdus += [config_hdu(config)] if config is not None else []
     path = Path(path)
     with atomic_path(path) as tmp:
         fits.HDUList(hdus).writeto(tmp, overwrite=True)
@@ -168,6 +188,17 @@ def from_fits(path) -> ContrastMap:
                                                       dtype=np.float64)
             if "STATDHM" in h:
                 optional["static_dark_hole_mean"] = float(h["STATDHM"])
+            for name, unit, field in _AO_COLUMNS:
+                if name in mtab.columns.names:
+                    if (mtab.columns[name].unit or "") != unit:
+                        raise InputError(f"{str(path)!r}: column {name} has unit "
+                                         f"{mtab.columns[name].unit!r}, expected {unit!r}")
+                    optional[field] = np.array(mtab.data[name], dtype=np.float64)
+            if "OLRMS" in h:
+                optional["open_loop_rms_m"] = float(h["OLRMS"])
+            if "VARIANCES" in hdul:
+                optional["modal_variances_m2"] = np.array(hdul["VARIANCES"].data,
+                                                          dtype=np.float64)
             meta = json.loads(h.get("METAJSON", "{}"))
             wavelength = float(h["WAVELEN"])
             diameter = float(h["DIAMETR"])

@@ -70,7 +70,8 @@ def contrast_map(sensitivity, magnitudes, variances_m2, *, label: str = "",
     sensitivity : yieldao.coronagraph.products.ContrastSensitivity
     magnitudes : (n_mag,) increasing guide-star V magnitudes
     variances_m2 : (n_mag, n_modes) variance vectors (:func:`modal_variances`)
-    label, metadata : provenance stored with the map
+    label, metadata : provenance stored with the map (``variances_m2`` is kept as the
+        map's ``modal_variances_m2``)
 
     Returns
     -------
@@ -100,6 +101,7 @@ def contrast_map(sensitivity, magnitudes, variances_m2, *, label: str = "",
     meta = dict(metadata or {})
     meta.setdefault("sensitivity", sensitivity.label)
     return ContrastMap(separation_lod=sep, magnitudes=mags, raw_contrast=prof,
+                       modal_variances_m2=var,
                        static_contrast=static_prof, core_throughput=thr, core_area_lod2=area,
                        wavelength_m=float(sensitivity.band_center_m),
                        diameter_m=float(sensitivity.diameter_m), label=label, metadata=meta,

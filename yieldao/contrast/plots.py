@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._plotting import pyplot, save_figure
+from ..defaults import PM
 
 __all__ = ["plot_contrast_vs_magnitude", "plot_npix_sweep", "plot_residual_sigma"]
 
@@ -64,7 +65,7 @@ def plot_residual_sigma(items, path, title="Random segment pistons: residual vs 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for label, cmap in items:
-        sigma = np.asarray(cmap.metadata["residual_total_rms_pm"])
+        sigma = np.asarray(cmap.residual_rms_m) / PM
         ax.semilogy(cmap.magnitudes, sigma, label=label)
-        ax.axhline(cmap.metadata["total_open_loop_rms_pm"], color="0.5", lw=0.8, ls=":")
+        ax.axhline(cmap.open_loop_rms_m / PM, color="0.5", lw=0.8, ls=":")
     _finish(plt, fig, ax, path, title, "residual wavefront RMS [pm]")

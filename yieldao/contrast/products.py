@@ -65,6 +65,15 @@ class ContrastMap:
         Collecting area of the entrance pupil of the coronagraph model [m^2].
     pupil_id : str
         Identity of that pupil (name and content hash).
+    residual_rms_m : (n_mag,) float64 or None
+        Total post-AO residual wavefront RMS at each magnitude [m] (controlled modes'
+        residuals plus the uncontrolled modes' open-loop variance).
+    loop_rate_hz : (n_mag,) float64 or None
+        Loop rate used at each magnitude (the best of the scenario's rates; 0 = no AO).
+    open_loop_rms_m : float or None
+        Open-loop RMS of the whole series [m].
+    modal_variances_m2 : (n_mag, n_modes) float64 or None
+        Per-mode variances that entered ``I = |E0|^2 + sum_i var_i |dE_i|^2``.
 
     The photometric fields are optional so that maps of other tools can be read; the yield
     stage refuses a map without them (it has no right to invent the coronagraph's
@@ -91,6 +100,10 @@ class ContrastMap:
     bandwidth_fraction: float | None = None
     collecting_area_m2: float | None = None
     pupil_id: str = ""
+    residual_rms_m: np.ndarray | None = None
+    loop_rate_hz: np.ndarray | None = None
+    open_loop_rms_m: float | None = None
+    modal_variances_m2: np.ndarray | None = None
 
     #: Fields the yield stage's photometry needs (besides the core throughput and area).
     PHOTOMETRY_FIELDS = ("sky_throughput", "peak_per_lod2", "bandwidth_fraction",
@@ -118,6 +131,19 @@ class ContrastMap:
                                                              self.sky_throughput),
                               shape=(sep.size,))
             object.__setattr__(self, "sky_throughput", np.asarray(sky, dtype=float))
+        for name in ("residual_rms_m", "loop_rate_hz"):
+            v = getattr(self, name)
+            if v is not None:
+                v = check_shape(name, check_finite(name, v), shape=(mag.size,))
+                object.__setattr__(self, name, np.asarray(v, dtype=float))
+        if self.modal_variances_m2 is not None:
+            v = check_finite("modal_variances_m2", np.asarray(self.modal_variances_m2, float))
+            if v.ndim != 2 or v.shape[0] != mag.size:
+                raise InputError(f"modal_variances_m2 must have shape ({mag.size}, n_modes), "
+                                 f"got {v.shape}")
+            object.__setattr__(self, "modal_variances_m2", v)
+        if self.open_loop_rms_m is not None:
+            object.__setattr__(self, "open_loop_rms_m", float(self.open_loop_rms_m))
         for name in ("peak_per_lod2", "bandwidth_fraction", "collecting_area_m2"):
             v = getattr(self, name)
             if v is not None:
@@ -191,8 +217,10 @@ class ContrastMap:
 
 # ----------------------------------------------------------------------------- NPZ form
 _MAP_ARRAYS = ("separation_lod", "magnitudes", "raw_contrast", "static_contrast",
-               "core_throughput", "core_area_lod2", "dark_hole_mean")
-_MAP_SCALARS = ("peak_per_lod2", "bandwidth_fraction", "collecting_area_m2")
+               "core_throughput", "core_area_lod2")
+_MAP_SCALARS = ("peak_per_lod2", "bandwidth_fraction", "collecting_area_m2", "open_loop_rms_m")
+#: Optional arrays of the AO result (absent when None).
+_AO_ARRAYS = ("dark_hole_mean", "residual_rms_m", "loop_rate_hz", "modal_variances_m2")
 
 
 def map_to_arrays(cmap: ContrastMap) -> dict:
@@ -201,8 +229,9 @@ def map_to_arrays(cmap: ContrastMap) -> dict:
     out["scalars"] = np.array([cmap.wavelength_m, cmap.diameter_m,
                                np.nan if cmap.static_dark_hole_mean is None
                                else cmap.static_dark_hole_mean])
-    if cmap.sky_throughput is not None:
-        out["sky_throughput"] = np.asarray(cmap.sky_throughput)
+    for k in ("sky_throughput",) + _AO_ARRAYS:
+        if getattr(cmap, k) is not None:
+            out[k] = np.asarray(getattr(cmap, k))
     out["photometry"] = np.array([np.nan if getattr(cmap, k) is None else getattr(cmap, k)
                                   for k in _MAP_SCALARS], dtype=float)
     out["pupil_id"] = np.array(cmap.pupil_id)
@@ -218,13 +247,13 @@ def map_from_arrays(arrays: dict) -> ContrastMap:
     if "photometry" in arrays:
         phot = {k: (None if np.isnan(v) else float(v))
                 for k, v in zip(_MAP_SCALARS, np.asarray(arrays["photometry"], float))}
-    if "sky_throughput" in arrays:
-        phot["sky_throughput"] = np.asarray(arrays["sky_throughput"])
+    for k in ("sky_throughput",) + _AO_ARRAYS:
+        if k in arrays:
+            phot[k] = np.asarray(arrays[k])
     if "pupil_id" in arrays:
         phot["pupil_id"] = str(arrays["pupil_id"])
-    arr = {k: np.asarray(arrays[k]) for k in _MAP_ARRAYS if k != "dark_hole_mean"}
+    arr = {k: np.asarray(arrays[k]) for k in _MAP_ARRAYS}
     return ContrastMap(**phot, **arr,
                        wavelength_m=wl, diameter_m=diam, label=str(arrays["label"]),
                        metadata=json.loads(str(arrays["metadata_json"])),
-                       dark_hole_mean=np.asarray(arrays["dark_hole_mean"]),
-                       static_dark_hole_mean=static_dh)
+                       static_dark_hole_mean=None if np.isnan(static_dh) else static_dh)

@@ -263,11 +263,11 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
             for v in (0.0, 5.0, 10.0):
                 i = m.magnitude_index(v)
                 rows.append({"series": series, "controller": ctrl, "magnitude": v,
-                             "residual_rms_pm": m.metadata["residual_total_rms_pm"][i],
-                             "open_loop_rms_pm": m.metadata["total_open_loop_rms_pm"],
+                             "residual_rms_pm": float(m.residual_rms_m[i] / PM),
+                             "open_loop_rms_pm": (m.open_loop_rms_m / PM),
                              "dark_hole_mean_contrast": m.dark_hole_mean[i],
                              "static_contrast": m.static_dark_hole_mean,
-                             "best_rate_hz": m.metadata["best_rate_hz"][i]})
+                             "best_rate_hz": float(m.loop_rate_hz[i])})
     comparison = pd.DataFrame(rows)
     _csv(comparison, out / "comparison_ABC.csv")
     c_ol = _paper(by, "C", "open")
@@ -281,24 +281,24 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
     b_int = _paper(by, "B", "integrator")
     b_pred = _paper(by, "B", "predictive")
     c_bound = _paper(by, "C", "bound")
-    c_rates = np.asarray(c_pred.metadata["best_rate_hz"])
+    c_rates = np.asarray(c_pred.loop_rate_hz)
     numbers = {
         "static_contrast": c_ol.static_dark_hole_mean,
         "B_openloop_dynamic": float(b_ol.dark_hole_mean[0] - b_ol.static_dark_hole_mean),
         "B_mean_intensity": float(b_ol.dark_hole_mean[0]),
         "C_openloop_contrast": float(c_ol.dark_hole_mean[0]),
         "C_V5_128px_100Hz": None if c128 is None else float(c128.dark_hole_mean[i5]),
-        "C_sigma_V0_pm": min(c_pred.metadata["residual_total_rms_pm"][i0],
-                             c_int.metadata["residual_total_rms_pm"][i0]),
+        "C_sigma_V0_pm": min(float(c_pred.residual_rms_m[i0] / PM),
+                             float(c_int.residual_rms_m[i0] / PM)),
         "C_contrast_gain_V0": float(c_ol.dark_hole_mean[0] / c_pred.dark_hole_mean[i0]),
-        "random_sigma_Vm4_pm": rnd.metadata["residual_total_rms_pm"][0],
-        "random_openloop_pm": rnd.metadata["total_open_loop_rms_pm"],
-        "random_not_corrected": rnd.metadata["residual_total_rms_pm"][0]
-        / rnd.metadata["total_open_loop_rms_pm"],
-        "C_sigma_Vm4_pm": c_pred.metadata["residual_total_rms_pm"][im4],
-        "C_pred_sigma_V0_pm": c_pred.metadata["residual_total_rms_pm"][i0],
-        "C_bound_sigma_V0_pm": c_bound.metadata["residual_total_rms_pm"][i0],
-        "C_bound_sigma_Vm4_pm": c_bound.metadata["residual_total_rms_pm"][im4],
+        "random_sigma_Vm4_pm": float(rnd.residual_rms_m[0] / PM),
+        "random_openloop_pm": (rnd.open_loop_rms_m / PM),
+        "random_not_corrected": float(rnd.residual_rms_m[0] / PM)
+        / (rnd.open_loop_rms_m / PM),
+        "C_sigma_Vm4_pm": float(c_pred.residual_rms_m[im4] / PM),
+        "C_pred_sigma_V0_pm": float(c_pred.residual_rms_m[i0] / PM),
+        "C_bound_sigma_V0_pm": float(c_bound.residual_rms_m[i0] / PM),
+        "C_bound_sigma_Vm4_pm": float(c_bound.residual_rms_m[im4] / PM),
         "C_bound_contrast_gain_V0": float(c_ol.dark_hole_mean[0] / c_bound.dark_hole_mean[i0]),
         "C_pred_contrast_Vm4": float(c_pred.dark_hole_mean[im4]),
         "C_pred_contrast_V3": float(c_pred.dark_hole_mean[i3]),

@@ -192,8 +192,9 @@ def compute_contrast(scenario: ContrastScenario, config: Config = Config(),
                      cache_dir=None) -> ContrastMap:
     """Evaluate one scenario (paper section 4.2) -> :class:`ContrastMap`.
 
-    The map's metadata records the scenario, the best loop rate at each magnitude, the
-    per-mode open-loop and residual RMS, and the WFS noise ratio to the ideal sensor.
+    The map carries the AO result as fields (``loop_rate_hz``, ``residual_rms_m``,
+    ``open_loop_rms_m``, ``modal_variances_m2``); its metadata records the scenario, the
+    per-mode open-loop RMS and the WFS noise ratio to the ideal sensor.
     """
     mags = np.asarray(scenario.magnitudes or config.loop.magnitude_grid(), float)
     n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
@@ -204,15 +205,13 @@ def compute_contrast(scenario: ContrastScenario, config: Config = Config(),
     res_var, rates, ratio = _residual_variances(scenario, basis, psd, config, mags, cache_dir)
     n_ctrl = res_var.shape[1]
     var = modal_variances(res_var, psd.variance_m2(), sens.n_modes, n_ctrl)
-    meta = {"scenario": dataclasses.asdict(scenario), "best_rate_hz": rates.tolist(),
+    meta = {"scenario": dataclasses.asdict(scenario),
             "open_loop_rms_pm": (np.sqrt(psd.variance_m2()[:n_ctrl]) / PM).tolist(),
-            "total_open_loop_rms_pm": float(np.sqrt(psd.variance_m2().sum()) / PM),
-            "residual_total_rms_pm": (np.sqrt(res_var.sum(axis=1)
-                                              + psd.variance_m2()[n_ctrl:].sum()) / PM
-                                      ).tolist(),
-            "noise_ratio_to_ideal": np.asarray(ratio).tolist(),
-            "variances_m2": var.tolist()}
-    return contrast_map(sens, mags, var, label=scenario.label(), metadata=meta)
+            "noise_ratio_to_ideal": np.asarray(ratio).tolist()}
+    cmap = contrast_map(sens, mags, var, label=scenario.label(), metadata=meta)
+    residual = np.sqrt(res_var.sum(axis=1) + psd.variance_m2()[n_ctrl:].sum())
+    return dataclasses.replace(cmap, loop_rate_hz=rates, residual_rms_m=residual,
+                               open_loop_rms_m=float(np.sqrt(psd.variance_m2().sum())))
 
 
 def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude: float,
@@ -228,7 +227,7 @@ def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude:
                             n_modes=max(config.series.n_modes, n_needed),
                             rms_scale=scenario.rms_scale, cache_dir=cache_dir)
     pupil, sens = _sensitivity(scenario, basis, config, cache_dir)
-    var = np.asarray(cmap.metadata["variances_m2"])[i[0]]
+    var = np.asarray(cmap.modal_variances_m2)[i[0]]
     model = make_aplc(pupil.transmission, default_apodizer(pupil.n_pixels, config.coronagraph),
                       config.coronagraph, diameter_m=pupil.diameter_m)
     kw = {}
