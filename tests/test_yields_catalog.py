@@ -117,7 +117,9 @@ def test_contrast_map_fits_round_trip_is_self_describing(tmp_path):
     assert back.metadata["alpha"] == cm.metadata["alpha"]
     hdr = fits.getheader(path)
     assert hdr["YAO_PROD"] == "ContrastMap" and hdr["WAVELEN"] == pytest.approx(550e-9)
-    assert fits.getheader(path, "SEPARATION")["TUNIT1"] == "lambda/D"
+    # lambda/D is no FITS unit string: no TUNIT, the unit is in the column's comment
+    sep_header = fits.getheader(path, "SEPARATION")
+    assert "TUNIT1" not in sep_header and "lambda/D" in sep_header.comments["TTYPE1"]
     other = tmp_path / "other.fits"
     fits.PrimaryHDU(np.zeros((2, 2))).writeto(other)
     with pytest.raises(InputError, match="not a yieldao ContrastMap"):
