@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._io import atomic_path
+from .._plotting import pyplot, save_figure
 from ..defaults import PM, LoopParams, TelescopeParams, WFSParams
 from .transfer import integrator_coefficients, loop_transfer_functions
 from .model import residual_psd
@@ -15,15 +15,12 @@ __all__ = ["plot_transfer_functions", "plot_residuals_vs_magnitude", "plot_psd_b
 
 
 def _figure(*args, **kw):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     return plt, plt.subplots(*args, **kw)
 
 
 def _save(plt, fig, path):
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -78,15 +75,19 @@ def plot_psd_before_after(path, psd, result, magnitude: float, n_modes: int = 3,
     i = result.magnitude_index(magnitude)
     f, before, after = residual_psd(psd, result, i, loop)
     n = min(n_modes, psd.n_modes)
-    plt, (fig, axes) = _figure(1, n, figsize=(4.5 * n, 3.8), squeeze=False)
+    plt, (fig, axes) = _figure(1, n, figsize=(4.2 * n, 3.6), squeeze=False,
+                               layout="constrained")
+    ok = f > 0
     for k, ax in enumerate(axes[0]):
-        ok = f > 0
         ax.loglog(f[ok], before[k, ok], color="0.6", label="open loop")
         ax.loglog(f[ok], after[k, ok], color="tab:red", label="closed loop")
-        ax.set(xlabel="temporal frequency [Hz]", ylabel="one-sided PSD [m$^2$/Hz]",
-               title=f"mode {k + 1}, V = {result.magnitudes[i]:g}, "
-                     f"{result.rate_hz[i]:g} Hz {result.controller}")
-        ax.legend(fontsize=8)
+        ax.set_title(f"mode {k + 1}", fontsize=10)
+        ax.set_xlabel("temporal frequency [Hz]")
+        ax.grid(True, which="major", alpha=0.3)
+    axes[0, 0].set_ylabel("one-sided PSD [m$^2$/Hz]")
+    axes[0, 0].legend(fontsize=8, loc="lower left")
+    fig.suptitle(f"Modal PSDs before and after correction: V = {result.magnitudes[i]:g}, "
+                 f"{result.rate_hz[i]:g} Hz {result.controller}", fontsize=10)
     _save(plt, fig, path)
 
 

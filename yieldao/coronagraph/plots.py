@@ -5,22 +5,39 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_path
+from .._plotting import pyplot, save_figure
 
-__all__ = ["plot_sensitivity"]
+__all__ = ["plot_sensitivity", "aperture_text"]
+
+_LOD = r"$\lambda_0/D$"
 
 
-def _save(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
+def aperture_text(sens) -> str:
+    """One line stating the photometric aperture of ``sens.core_throughput``.
+
+    An ``"aperture"`` core (:func:`yieldao.coronagraph.throughput.offaxis_photometry`) has
+    the same area pi r^2 at every separation, so its radius is stated; a ``"halfmax"``
+    core's area varies and its range is stated instead.
+    """
+    area = np.asarray(sens.core_area_lod2, float)
+    if np.allclose(area, area[0], rtol=1e-9):
+        r = np.sqrt(area[0] / np.pi)
+        return (f"photometric aperture: disk of radius {r:.2f} {_LOD} "
+                f"({area[0]:.2f} ({_LOD})$^2$)")
+    return (f"photometric aperture: pixels above half the PSF peak, "
+            f"{area.min():.2f}-{area.max():.2f} ({_LOD})$^2$")
+
+
+def _dark_hole_edges(sens) -> tuple[float, float]:
+    r = sens.separation_map_lod()[sens.dark_hole]
+    return float(r.min()), float(r.max())
 
 
 def plot_sensitivity(sens, out, rms_m: float = 10e-12, max_modes: int = 10) -> list[Path]:
     """Write ``E0.png``, ``dE_modes.png`` (|dE_i|^2 for ``rms_m`` RMS, central wavelength,
-    as paper Fig. 3), ``static_profile.png`` and ``throughput.png`` into ``out``."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    as paper Fig. 3 (``subsec:Modal_Contrast``)), ``static_profile.png`` and
+    ``throughput.png`` into ``out``; returns their paths."""
+    plt = pyplot()
     from matplotlib.colors import LogNorm
 
     out = Path(out)
@@ -28,54 +45,71 @@ def plot_sensitivity(sens, out, rms_m: float = 10e-12, max_modes: int = 10) -> l
     u = sens.image_lod
     ext = [u[0], u[-1], u[0], u[-1]]
     k = sens.central_index
+    name = f"{sens.label}: " if sens.label else ""
     paths = []
 
     fig, ax = plt.subplots(figsize=(5, 4.2))
     im = ax.imshow(np.maximum(sens.static_intensity(), 1e-14), origin="lower", extent=ext,
                    norm=LogNorm(1e-12, 1e-6), cmap="inferno")
-    ax.set_title(f"|E0|^2 band average (DH mean {sens.static_contrast():.2e})", fontsize=9)
-    ax.set_xlabel("x [lambda0/D]")
-    ax.set_ylabel("y [lambda0/D]")
+    ax.set_title(f"{name}|E$_0$|$^2$, band average (dark-hole mean "
+                 f"{sens.static_contrast():.2e})", fontsize=9)
+    ax.set_xlabel(f"x [{_LOD}]")
+    ax.set_ylabel(f"y [{_LOD}]")
     fig.colorbar(im, ax=ax, label="normalised intensity")
-    paths.append(out / "E0.png")
-    _save(fig, paths[-1])
+    paths.append(save_figure(fig, out / "E0.png"))
     plt.close(fig)
 
     n = min(sens.n_modes, max_modes)
     table = sens.mode_table(rms_m)
     cols = min(n, 5)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(2.3 * cols, 2.3 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.1 * cols + 1.0, 2.2 * rows + 0.4),
+                             squeeze=False, layout="constrained")
+    im = None
     for i, ax in enumerate(axes.ravel()):
         ax.axis("off")
         if i >= n:
             continue
         img = np.abs(sens.de_per_m[i, k]) ** 2 * rms_m ** 2 * sens.dark_hole
-        ax.imshow(np.maximum(img, 1e-14), origin="lower", extent=ext,
-                  norm=LogNorm(1e-12, 1e-9), cmap="inferno")
+        im = ax.imshow(np.maximum(img, 1e-14), origin="lower", extent=ext,
+                       norm=LogNorm(1e-12, 1e-9), cmap="inferno")
         ax.text(0.03, 0.97, f"{i + 1}: {table['rms_de2'][i] * 1e10:.1f}",
                 transform=ax.transAxes, va="top", color="w", fontsize=8)
-    fig.suptitle(f"|dE_i|^2 for {rms_m * 1e12:g} pm RMS at {sens.wavelengths_m[k] * 1e9:.0f} nm "
-                 "(RMS in DH x 1e-10)", fontsize=9)
-    paths.append(out / "dE_modes.png")
-    _save(fig, paths[-1])
+    fig.colorbar(im, ax=axes, shrink=0.9,
+                 label=f"|dE$_i$|$^2$ for {rms_m * 1e12:g} pm RMS (normalised intensity)")
+    fig.suptitle(f"{name}|dE$_i$|$^2$ in the dark hole for {rms_m * 1e12:g} pm RMS at "
+                 f"{sens.wavelengths_m[k] * 1e9:.0f} nm (label: mode, RMS x 1e-10)",
+                 fontsize=9)
+    paths.append(save_figure(fig, out / "dE_modes.png"))
     plt.close(fig)
 
     sep, prof = sens.azimuthal_profile(sens.static_intensity())
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.semilogy(sep, np.maximum(prof, 1e-14))
-    ax.axvspan(3.5, 12.0, color="0.9")
-    ax.set_xlabel("separation [lambda0/D]")
-    ax.set_ylabel("static contrast |E0|^2")
-    paths.append(out / "static_profile.png")
-    _save(fig, paths[-1])
+    inner, outer = _dark_hole_edges(sens)
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    ax.semilogy(sep, np.maximum(prof, 1e-14), color="k", lw=1)
+    ax.axvspan(inner, outer, color="0.9", label=f"dark-hole pixels {inner:.1f}-{outer:.1f} {_LOD}")
+    ax.set_xlabel(f"separation [{_LOD}]")
+    ax.set_ylabel("static contrast |E$_0$|$^2$ (azimuthal mean)")
+    ax.set_title(f"{name}static contrast profile, band average", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    paths.append(save_figure(fig, out / "static_profile.png"))
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.plot(sens.separation_lod, sens.core_throughput)
-    ax.set_xlabel("separation [lambda0/D]")
-    ax.set_ylabel("core throughput")
-    paths.append(out / "throughput.png")
-    _save(fig, paths[-1])
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    ax.plot(sens.separation_lod, sens.core_throughput, color="k", label="core throughput")
+    if sens.sky_throughput is not None:
+        ax.plot(sens.separation_lod, sens.sky_throughput, color="tab:blue", ls="--",
+                label="extended-source (sky) throughput")
+    ax.axvspan(inner, outer, color="0.9", zorder=0,
+               label=f"dark-hole pixels {inner:.1f}-{outer:.1f} {_LOD}")
+    ax.set_xlabel(f"separation [{_LOD}]")
+    ax.set_ylabel("fraction of the energy entering the pupil")
+    ax.set_ylim(bottom=0)
+    ax.set_title(f"{name}off-axis throughput, band average\n{aperture_text(sens)}",
+                 fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    paths.append(save_figure(fig, out / "throughput.png"))
     plt.close(fig)
     return paths

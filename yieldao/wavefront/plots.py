@@ -10,23 +10,31 @@ __all__ = ["plot_modes", "plot_psds"]
 
 
 def plot_modes(basis: ModalBasis, path, n_modes: int = 10):
-    """First ``n_modes`` spatial modes, each labelled with its % of the total variance."""
+    """First ``n_modes`` spatial modes, each labelled with its % of the total variance.
+
+    The modes are orthonormal over the pupil (paper appendix eq. 12
+    (``orthonormalbasis``): unit RMS, dimensionless), so all panels share one symmetric
+    colour scale and one colour bar.
+    """
     plt = pyplot()
     n = min(n_modes, basis.n_modes)
-    cols = 5
+    cols = min(n, 5)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(2.4 * cols, 2.4 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.2 * cols + 0.9, 2.3 * rows + 0.4),
+                             squeeze=False, layout="constrained")
+    maps = [np.where(basis.mask, basis.modes[i], np.nan) for i in range(n)]
+    lim = max(float(np.nanmax(np.abs(m))) for m in maps)
+    im = None
     for i, ax in enumerate(axes.flat):
         ax.set_axis_off()
         if i >= n:
             continue
-        m = np.where(basis.mask, basis.modes[i], np.nan)
-        lim = np.nanmax(np.abs(m))
-        ax.imshow(m, origin="lower", cmap="RdBu_r", vmin=-lim, vmax=lim)
+        im = ax.imshow(maps[i], origin="lower", cmap="RdBu_r", vmin=-lim, vmax=lim)
         ax.text(0.02, 0.98, f"{100 * basis.variance_fraction[i]:.1f}%", transform=ax.transAxes,
                 va="top", fontsize=9)
         ax.set_title(f"mode {i + 1}", fontsize=9)
-    fig.suptitle(f"PCA modes of series {basis.name}")
+    fig.colorbar(im, ax=axes, shrink=0.9, label="mode value (unit RMS over the pupil)")
+    fig.suptitle(f"PCA modes of series {basis.name} (% of the total OPD variance)")
     save_figure(fig, path)
     plt.close(fig)
 

@@ -16,13 +16,14 @@ characterisation time), ``dropped_stars.csv`` (catalogue rows rejected, with rea
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from pathlib import Path
 
 from .._io import atomic_path
 from ..errors import InputError
 from ..contrast.fits_io import from_fits
 from .catalog import load_catalog
-from .plots import plot_relative_yield, plot_targets
+from .plots import EmptyFigureWarning, plot_relative_yield, plot_targets
 from .scenarios import allocation_table, prepare, run_scenarios, summary_table
 
 COMMAND = "yield"
@@ -87,11 +88,20 @@ def run(args, config) -> int:
                         ("dropped_stars.csv", dropped)):
         with atomic_path(out / name) as tmp:
             frame.to_csv(tmp, index=False)
-    plot_relative_yield(summary, out / "relative_yield_vs_lgs_magnitude.png")
-    plot_targets(allocs, out / "targets_distance_v.png")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        figures = [plot_relative_yield(summary, out / "relative_yield_vs_lgs_magnitude.png"),
+                   plot_targets(allocs, out / "targets_distance_v.png")]
+    figures = [f for f in figures if f is not None]
+    for w in caught:                       # empty figures: a note; anything else re-issued
+        if issubclass(w.category, EmptyFigureWarning):
+            print(f"note: {w.message}")
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     cols = ["scenario", "floor_fraction", "yield_eecs", "relative_yield", "n_targets",
             "bound_gap_eecs"]
     print(summary[summary["scenario"] != "lgs"][cols].to_string(index=False))
-    print(f"wrote {out}/summary.csv, allocations.csv, dropped_stars.csv and 2 figures "
+    print(f"wrote {out}/summary.csv, allocations.csv, dropped_stars.csv and "
+          f"{len(figures)} figure{'s' * (len(figures) != 1)} "
           f"({len(setup.catalog)} stars, {len(setup.catalog.dropped)} dropped)")
     return 0
