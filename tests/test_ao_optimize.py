@@ -227,7 +227,7 @@ def test_cli_writes_residuals_and_figures(tmp_path):
     write_psd_csv(analytic_psd(), tmp_path / "psd.csv")
     out = tmp_path / "ao"
     rc = main(["ao", "--psd", str(tmp_path / "psd.csv"), "--controller", "integrator",
-               "--rate", "100", "1000", "--npix", "64", "--mags", "-4:8:4", "--out", str(out)])
+               "--rate", "100,1000", "--npix", "64", "--mags", "-4:8:4", "--out", str(out)])
     assert rc == 0
     res = read_residuals_csv(out / "residuals.csv")
     assert res.magnitudes.tolist() == [-4, 0, 4, 8] and res.n_modes == 4

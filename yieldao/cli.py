@@ -66,10 +66,122 @@ def _list_type(cast, one: str, many: str, example: str, low=None):
     return parse
 
 
-#: argparse types: comma lists of positive integers / numbers.
+#: argparse types: comma lists of positive integers / numbers (``.example``: a valid
+#: comma list, used by the CLI consistency test).
 int_list = _list_type(int, "a positive integer", "positive integers", "16,64", 1)
 float_list = _list_type(float, "a number", "numbers", "100,1000")
+int_list.example, float_list.example = "16,64", "100,1000"
 
+
+def choice_list(choices, example: str | None = None):
+    """argparse type: a comma list of names, each one of ``choices`` (e.g. ``--controller
+    integrator,predictive``); an unknown name is an error naming it and the choices."""
+    choices = tuple(choices)
+
+    def parse(text):
+        items = [v.strip() for v in str(text).split(",") if v.strip()]
+        if not items:
+            raise argparse.ArgumentTypeError(f"must be a comma list of {', '.join(choices)}, "
+                                             f"got {text!r}")
+        for v in items:
+            if v not in choices:
+                raise argparse.ArgumentTypeError(
+                    f"{v!r} in {text!r} is not one of {', '.join(choices)}")
+        return items
+    parse.__name__ = f"list of {'/'.join(choices)}"
+    parse.example = example or ",".join(choices[:2])
+    return parse
+
+
+def str_list(text) -> list:
+    """argparse type: a non-empty comma list of names or file paths (``A,B,cube.fits``)."""
+    items = [v.strip() for v in str(text).split(",") if v.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError(f"must be a non-empty comma list, got {text!r}")
+    return items
+
+
+str_list.example = "A,B"
+
+
+def magnitude_list(text) -> tuple:
+    """argparse type: guide-star V magnitudes as a comma list (``-4,0,5``) or an inclusive
+    range ``start:stop:step`` (:func:`yieldao.ao.model.parse_magnitudes`)."""
+    from .ao.model import parse_magnitudes
+    try:
+        return tuple(float(m) for m in parse_magnitudes(str(text).strip()))
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+magnitude_list.__name__ = "magnitudes"
+magnitude_list.example = "-4,0,5"
+
+#: The argparse types of list options (the one list syntax: commas).
+LIST_TYPES = (int_list, float_list, str_list, magnitude_list)
+
+
+def is_list_type(kind) -> bool:
+    """Whether an argparse ``type`` is one of the comma-list parsers of this module."""
+    return kind in LIST_TYPES or getattr(kind, "__name__", "").startswith("list of ")
+
+
+def add_progress_argument(p) -> None:
+    """``--no-progress``, as in ``yieldao demo``: no tqdm bars on stderr."""
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bars (they go to stderr)")
+
+
+def add_wfs_argument(p) -> None:
+    """``--wfs``: the same choices, default and help in every command that builds a sensor
+    (default None = the configuration's ``wfs.noise_model``)."""
+    from .pipeline.sensors import WFS_KINDS
+    p.add_argument("--wfs", choices=WFS_KINDS, default=None,
+                   help="WFS noise model: zernike (linear Zernike WFS of the modes behind "
+                        "the apodizer, the paper's Fig. 17) or ideal (beta / sqrt(N_ph) per "
+                        "mode); default: config wfs.noise_model (zernike)")
+
+
+class Steps:
+    """A tqdm bar (``tqdm.auto``, on stderr) of the named steps of a command.
+
+    ``step(text)`` closes the previous step and shows ``text`` as the current one;
+    leaving the ``with`` block completes the bar. Library functions stay silent: the
+    bar lives in the command layer.
+    """
+
+    def __init__(self, total: int, desc: str, enabled: bool = True, unit: str = "step"):
+        from tqdm.auto import tqdm
+        self.bar = tqdm(total=total, desc=desc, unit=unit, file=sys.stderr,
+                        disable=not enabled, dynamic_ncols=True)
+        self._open = False
+
+    def step(self, text: str) -> None:
+        if self._open:
+            self.bar.update(1)
+        self.bar.set_postfix_str(text, refresh=True)
+        self._open = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            if self._open:
+                self.bar.update(1)
+            self.bar.set_postfix_str("done", refresh=False)
+        self.bar.close()
+        return False
+
+
+CONFIG_HELP = "print the configuration (defaults = the paper's Table 2) as TOML"
+CONFIG_DESCRIPTION = (
+    "Print the configuration in effect (the defaults of yieldao.defaults, i.e. the paper's "
+    "Table 2 and text, with --config FILE.toml and --set GROUP.KEY=VALUE applied) as a "
+    "TOML file: one [table] per parameter group, each key preceded by its description, "
+    "units and source from yieldao/defaults.py. Save it, edit it and pass it back with "
+    "--config to any command; keys left out keep their defaults, unknown keys are an "
+    "error.")
 
 _NEGATIVE_VALUE = re.compile(r"^-\d+(\.\d*)?([:,][-\d.:,]*)?$|^-\.\d+$")
 
@@ -94,8 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument("--debug", action="store_true",
                         help="show the full traceback of an error")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    p = sub.add_parser("config", parents=[common],
-                       help="print the configuration (defaults = the paper's Table 2) as TOML")
+    p = sub.add_parser("config", parents=[common], help=CONFIG_HELP,
+                       description=CONFIG_DESCRIPTION)
     p.set_defaults(_run=lambda args, cfg: (print(config_to_toml(cfg), end=""), 0)[1])
     for mod in _stage_modules():
         p = sub.add_parser(mod.COMMAND, parents=[common], help=mod.HELP,
@@ -109,8 +221,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run ``yieldao argv``; returns the exit status (0 ok, 2 bad input or usage, 130
+    interrupted) instead of raising ``SystemExit``."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:      # usage error (status 2), --help or --version (0)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     if not getattr(args, "command", None):
         parser.print_help()
         return 0

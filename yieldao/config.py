@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import functools
 import sys
 from pathlib import Path
 
@@ -171,12 +172,128 @@ def _toml_value(v) -> str:
     return repr(v)
 
 
+#: Units read from the end of a field name (longest match first; the package's naming
+#: convention: SI unless the suffix says otherwise).
+_UNIT_SUFFIXES = (
+    ("_ph_m2_s_nm", "ph m^-2 s^-1 nm^-1"), ("_mag_arcsec2_per_zodi", "mag arcsec^-2 per zodi"),
+    ("_mag_arcsec2", "mag arcsec^-2"), ("_e_pix_frame", "e- per pixel per frame"),
+    ("_e_pix_s", "e- per pixel per s"), ("_e_pix", "e- per pixel"),
+    ("_px_per_lod", "pixels per lambda/D"), ("_pixels_per_lod2", "pixels per (lambda/D)^2"),
+    ("_lod2", "(lambda/D)^2"), ("_lod", "lambda/D"), ("_rearth", "Earth radii"),
+    ("_arcsec", "arcsec"), ("_mas", "mas"), ("_deg", "deg"), ("_rad", "rad"),
+    ("_hz", "Hz"), ("_m2", "m^2"), ("_au", "AU"), ("_pc", "pc"), ("_yr", "yr"),
+    ("_mag", "mag"), ("_zodis", "zodi"), ("_frames", "frames"), ("_k", "K"),
+    ("_e", "e-"), ("_s", "s"), ("_m", "m"),
+)
+
+
+def _unit(name: str) -> str | None:
+    if name.startswith("magnitude_"):
+        return "V mag"
+    for suffix, unit in _UNIT_SUFFIXES:
+        if name.endswith(suffix):
+            return unit
+    return None
+
+
+def _clean(text: str) -> list:
+    """Comment text as TOML comment lines: ASCII, no control characters, no trailing
+    blanks (the text also goes into FITS ``CONFIG`` tables, see yieldao._fitsmeta)."""
+    out = []
+    for line in text.splitlines():
+        line = "".join(c if 0x20 <= ord(c) < 0x7F else "?" for c in line.replace("\t", " "))
+        out.append(line.rstrip())
+    while out and not out[-1]:
+        out.pop()
+    while out and not out[0]:
+        out.pop(0)
+    return out
+
+
+@functools.lru_cache(maxsize=1)
+def _source_comments() -> tuple:
+    """Descriptions of the parameter groups and fields, read from the source of
+    :mod:`yieldao.defaults` (the one copy of them): ``({class: docstring}, {(class,
+    field): text})``. A field's text is its ``#:`` comment block (the lines right above
+    it), its trailing ``# ...`` comment and an attribute docstring below it, if any."""
+    import inspect
+    import io
+    import tokenize
+    from . import defaults
+    try:
+        src = inspect.getsource(defaults)
+    except (OSError, TypeError):       # no source shipped (frozen install): no comments
+        return {}, {}
+    lines = src.splitlines()
+    trailing = {}
+    for tok in tokenize.generate_tokens(io.StringIO(src).readline):
+        if tok.type == tokenize.COMMENT:
+            row, col = tok.start
+            if lines[row - 1][:col].strip():               # code before it: trailing
+                trailing[row] = tok.string.lstrip("#").strip()
+    classes, fields = {}, {}
+    for node in ast.parse(src).body:
+        if not isinstance(node, ast.ClassDef):
+            continue
+        classes[node.name] = ast.get_docstring(node) or ""
+        body = node.body
+        for i, stmt in enumerate(body):
+            if not (isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name)):
+                continue
+            block, row = [], stmt.lineno - 1                 # 1-based row above
+            while row >= 1 and lines[row - 1].strip().startswith("#:"):
+                block.insert(0, lines[row - 1].strip()[2:].strip())
+                row -= 1
+            text = list(block)
+            if stmt.end_lineno in trailing:
+                text.append(trailing[stmt.end_lineno])
+            nxt = body[i + 1] if i + 1 < len(body) else None
+            if isinstance(nxt, ast.Expr) and isinstance(getattr(nxt, "value", None),
+                                                        ast.Constant) \
+                    and isinstance(nxt.value.value, str):
+                text.append(inspect.cleandoc(nxt.value.value))
+            fields[(node.name, stmt.target.id)] = "\n".join(text)
+    return classes, fields
+
+
 def config_to_toml(cfg: Config) -> str:
-    """Serialise a configuration as a TOML document that :func:`load_config` reads back."""
-    lines = ["# yieldao configuration (defaults: Potier et al. 2022, Table 2 and text)"]
-    for group, values in config_to_dict(cfg).items():
-        lines.append(f"\n[{group}]")
-        for name, value in values.items():
+    """Serialise a configuration as a TOML document that :func:`load_config` reads back.
+
+    Each ``[group]`` starts with the description of its parameter class and each key is
+    preceded by a comment: the field's description in :mod:`yieldao.defaults` (its
+    ``#:`` comment, read from the source, with the source references such as ``[P22]
+    Table 2``), its unit (from the name's suffix, e.g. ``_m`` = metres, ``_hz`` = Hz) and,
+    when the value is not the default, the default.
+    """
+    classes, fields = _source_comments()
+    default = config_to_dict(Config())
+    lines = ["# yieldao configuration (defaults: Potier et al. 2022, Table 2 and text)",
+             "# Sources: [P22] Potier et al. 2022; [L19] LUVOIR final report 2019; [S14],",
+             "# [S15], [S19] Stark et al. 2014, 2015, 2019 (see yieldao/defaults.py).",
+             "# Units: SI unless the key's suffix or comment says otherwise."]
+    for f in dataclasses.fields(cfg):
+        group, params = f.name, getattr(cfg, f.name)
+        cls = type(params).__name__
+        lines.append("")
+        lines += [f"# {t}".rstrip() for t in _clean(classes.get(cls, ""))]
+        lines.append(f"[{group}]")
+        for name, value in dataclasses.asdict(params).items():
+            text = _clean(fields.get((cls, name), ""))
+            unit = _unit(name)
+            extra = []
+            if unit:
+                extra.append(f"unit: {unit}")
+            ref = default.get(group, {}).get(name, value)
+            if ref != value and not (isinstance(ref, float) and isinstance(value, float)
+                                     and ref != ref and value != value):
+                extra.append("default value: " + ("unset" if ref is None else _toml_value(ref)))
+            if extra:
+                note = "(" + "; ".join(extra) + ")"
+                if text and len(text[-1]) + len(note) < 88:
+                    text[-1] += " " + note
+                else:
+                    text.append(note)
+            lines += [f"# {t}".rstrip() for t in text]
             if value is None:     # TOML has no null: unset optional keys stay comments
                 lines.append(f"# {name} = (unset)")
                 continue

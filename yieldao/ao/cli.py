@@ -17,6 +17,8 @@ from ..wavefront import get_series, modal_psd, pca_decompose
 from ..pipeline.sensors import wfs_for
 from .._io import atomic_path
 from .model import residual_psd
+from ..cli import (Steps, add_progress_argument, add_wfs_argument, float_list, int_list,
+                   magnitude_list, positive_int)
 
 COMMAND = "ao"
 HELP = ("AO stage: per-mode integrator or predictive controller optimised against the "
@@ -35,31 +37,33 @@ def add_arguments(p):
                    help="with --psd: modes.fits of `yieldao modes` (needed for --wfs zernike)")
     p.add_argument("--seed", type=int, default=0, help="seed of synthetic series and of the "
                    "predictive optimiser's global sample")
-    p.add_argument("--n-modes", type=int, default=None,
+    p.add_argument("--n-modes", type=positive_int, default=None,
                    help="modes to control (default: the paper's 10/8/20/40 for A/B/C/random, "
                         "else all)")
     p.add_argument("--controller", choices=("integrator", "predictive", "lqg", "bound"),
                    default="integrator",
                    help="lqg: Kalman controller fitted to each PSD; bound: minimum variance of "
                         "any linear controller, exact sampled-data model (both beyond the paper)")
-    p.add_argument("--rate", type=float, nargs="+", default=None,
-                   help="loop rate(s) [Hz]; several: best per magnitude (default loop.rates_hz)")
-    p.add_argument("--npix", type=int, nargs="+", default=None,
-                   help="WFS pixels across the pupil; several: best per magnitude "
-                        "(default wfs.pixels_across_pupil)")
-    p.add_argument("--wfs", choices=("ideal", "zernike"), default=None,
-                   help="WFS noise model: ideal sensor (beta) or linear Zernike WFS of the "
-                        "modes (default wfs.noise_model = zernike)")
+    p.add_argument("--rate", "--rates", dest="rate", type=float_list, default=None,
+                   metavar="HZ[,HZ...]",
+                   help="comma list of loop rates [Hz], e.g. 100,1000; several: best per "
+                        "magnitude (default config loop.rates_hz = 100,1000)")
+    p.add_argument("--npix", type=int_list, default=None, metavar="N[,N...]",
+                   help="comma list of WFS pixels across the pupil, e.g. 32,64; several: "
+                        "best per magnitude (default config wfs.pixels_across_pupil = 64)")
+    add_wfs_argument(p)
     p.add_argument("--apodizer", default=None, metavar="APOD.fits",
                    help="(N, N) apodizer amplitude in the WFS beam (.npy or .fits, same "
                         "sampling as the modes); 'default' (the default) = the shipped APLC "
                         "design resampled to the modes; 'none' = clear pupil")
-    p.add_argument("--mags", default=None, help="magnitudes 'start:stop:step' or list "
-                   "(default loop.magnitude_min:max:step = -4:11:0.5)")
+    p.add_argument("--mags", type=magnitude_list, default=None,
+                   help="guide-star V magnitudes 'start:stop:step' or a comma list "
+                        "(default config loop: -4:11:0.5)")
     p.add_argument("--plot-mag", type=float, default=3.0,
                    help="magnitude of the before/after PSD figure (paper Fig. 8: V = 3)")
     p.add_argument("--no-reference", action="store_true",
                    help="do not over-plot the integrator and LQG totals in the Fig. 7 plot")
+    add_progress_argument(p)
     p.add_argument("--out", default="yieldao-out/ao", help="output folder")
 
 
@@ -135,33 +139,49 @@ def _write_residual_psd(path, psd, res, magnitude, loop):
 def run(args, config) -> int:
     loop = config.loop
     out = Path(args.out)
-    mags = parse_magnitudes(args.mags) if args.mags else loop.magnitude_grid()
+    mags = np.asarray(args.mags, float) if args.mags else loop.magnitude_grid()
     rates = args.rate or list(loop.rates_hz)
     npixs = args.npix or [config.wfs.pixels_across_pupil]
-    psd, basis = _inputs(args, config)
-    results = []
-    for n_pix in npixs:
-        nm = _noise_model(args, basis, psd.n_modes, n_pix, config)
-        for rate in rates:
-            results.append(modal_residuals(psd, mags, float(rate), args.controller, nm, loop,
-                                           config.telescope, config.wfs, seed=args.seed))
-    res = best_per_magnitude(results)
-    refs = {}
-    for ref in ("integrator", "lqg"):
-        if ref != args.controller and not args.no_reference:
-            refs[ref] = best_per_magnitude([
-                modal_residuals(psd, mags, float(rate), ref, _noise_model(args, basis, psd.n_modes,
-                                                                          n_pix, config),
-                                loop, config.telescope, config.wfs)
-                for n_pix in npixs for rate in rates])
-    out.mkdir(parents=True, exist_ok=True)
-    write_residuals_csv(res, out / "residuals.csv")
-    plot_transfer_functions(out / "transfer_functions.png", rate_hz=100.0,
-                            delay_frames=loop.pure_delay_frames)
-    plot_residuals_vs_magnitude(out / "residuals_vs_magnitude.png", [res], references=refs)
-    plot_psd_before_after(out / "psd_before_after.png", psd, res, args.plot_mag, loop=loop)
-    _write_residual_psd(out / "residual_psd.csv", psd, res, args.plot_mag, loop)
-    plot_zonal_sensitivity(out / "wfs_sensitivity.png", telescope=config.telescope, wfs=config.wfs)
+    refs_wanted = [] if args.no_reference else [r for r in ("integrator", "lqg")
+                                                 if r != args.controller]
+    grid = [(n, r) for n in npixs for r in rates]
+    # one tick per (n_pix, rate) optimisation, references included, plus inputs and outputs
+    with Steps(2 + len(grid) * (1 + len(refs_wanted)), "yieldao ao",
+               enabled=not args.no_progress) as bar:
+        bar.step("modal PSDs" if args.psd else f"series {args.series or 'B'}: PCA and PSDs")
+        psd, basis = _inputs(args, config)
+        sensors = {}
+
+        def sensor(n_pix):
+            if n_pix not in sensors:
+                sensors[n_pix] = _noise_model(args, basis, psd.n_modes, n_pix, config)
+            return sensors[n_pix]
+
+        results = []
+        for n_pix, rate in grid:
+            bar.step(f"{args.controller} {n_pix} px {rate:g} Hz")
+            results.append(modal_residuals(psd, mags, float(rate), args.controller,
+                                           sensor(n_pix), loop, config.telescope, config.wfs,
+                                           seed=args.seed))
+        res = best_per_magnitude(results)
+        refs = {}
+        for ref in refs_wanted:
+            ref_results = []
+            for n_pix, rate in grid:
+                bar.step(f"reference {ref} {n_pix} px {rate:g} Hz")
+                ref_results.append(modal_residuals(psd, mags, float(rate), ref, sensor(n_pix),
+                                                   loop, config.telescope, config.wfs))
+            refs[ref] = best_per_magnitude(ref_results)
+        bar.step("tables and figures")
+        out.mkdir(parents=True, exist_ok=True)
+        write_residuals_csv(res, out / "residuals.csv")
+        plot_transfer_functions(out / "transfer_functions.png", rate_hz=100.0,
+                                delay_frames=loop.pure_delay_frames)
+        plot_residuals_vs_magnitude(out / "residuals_vs_magnitude.png", [res], references=refs)
+        plot_psd_before_after(out / "psd_before_after.png", psd, res, args.plot_mag, loop=loop)
+        _write_residual_psd(out / "residual_psd.csv", psd, res, args.plot_mag, loop)
+        plot_zonal_sensitivity(out / "wfs_sensitivity.png", telescope=config.telescope,
+                               wfs=config.wfs)
     tot = np.sqrt(res.total_residual_variance_m2()) * 1e12
     print(f"{psd.name}: {psd.n_modes} modes, open-loop {np.sqrt(res.total_open_loop_variance_m2()) * 1e12:.2f} pm; "
           f"{args.controller}, rates {rates} Hz, {npixs} px, WFS {args.wfs or config.wfs.noise_model}")

@@ -8,6 +8,7 @@ static contrast profile and the throughput curve).
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ from .plots import plot_sensitivity
 from .sensitivity import compute_sensitivity
 from .._fitsmeta import file_provenance
 from ..defaults import table1_rows
+from ..cli import Steps, add_progress_argument, positive_int
 
 COMMAND = "coronagraph"
 HELP = ("compact APLC model: unaberrated field E0 and per-PCA-mode field change dE_i in the "
@@ -45,9 +47,13 @@ def add_arguments(parser) -> None:
     src.add_argument("--series", choices=("A", "B", "C"),
                      help="synthetic series through the wavefront API instead of --modes")
     parser.add_argument("--seed", type=int, default=0, help="seed of the synthetic series")
-    parser.add_argument("--n-modes", type=int, default=20, help="modes kept (default 20)")
-    parser.add_argument("--cache", metavar="DIR", help="content-keyed cache directory")
-    parser.add_argument("--out", required=True, metavar="DIR")
+    parser.add_argument("--n-modes", type=positive_int, default=20,
+                        help="modes kept (default 20)")
+    parser.add_argument("--cache", metavar="DIR",
+                        help="content-keyed cache directory (default: no cache)")
+    add_progress_argument(parser)
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help="output folder (sensitivity.fits, tables, figures)")
 
 
 def _pupil(n_pixels: int):
@@ -73,40 +79,49 @@ def run(args, config) -> int:
 
     params = config.coronagraph
     out = Path(args.out)
-    pupil, modes, coeffs, series = _inputs(args)
-    if args.n_modes < 1:
-        raise InputError(f"--n-modes = {args.n_modes} must be >= 1")
-    modes = modes[:args.n_modes]
-    coeffs = None if coeffs is None else coeffs[:args.n_modes]
-    trans = np.asarray(getattr(pupil, "transmission", pupil), float)
-    n = trans.shape[0]
-    meta = {"series": series}
-    if args.design:
-        design = design_apodizer(trans, params, block=params.design_block)
-        apod = design.apodizer
-        write_apodizer(out / "apodizer.fits", apod, config=config,
-                       provenance=_provenance(args, len(modes)))
-        record = {k: v for k, v in vars(design).items() if k != "apodizer"}
-        atomic_write_bytes(out / "apodizer_design.json",
-                           (json.dumps(record, indent=1) + "\n").encode())
-        print(f"LP design: {design.n_variables} variables x {design.n_constraints} "
-              f"constraints, solved in {design.solve_time_s:.1f} s ({design.status}), "
-              f"transmission {design.transmission:.3f}")
-        meta.update(apodizer="LP design", design_transmission=design.transmission,
-                    design_solve_time_s=design.solve_time_s)
-    elif args.apodizer == "default":
-        apod = default_apodizer(n, params)
-        meta.update(apodizer=params.apodizer, design_record=json.dumps(
-            default_apodizer_record(params).get("design_band", {})))
-    else:
-        apod = load_apodizer(args.apodizer, n)
-        meta.update(apodizer=str(args.apodizer))
-    sens = compute_sensitivity(pupil, modes, apod, params, cache_dir=args.cache,
-                               label=f"APLC {series}".strip(), metadata=meta)
-    sens.to_fits(out / "sensitivity.fits", config=config,
-                 provenance=_provenance(args, len(modes)))
-    _write_tables(sens, coeffs, series, out, params, meta.get("apodizer"))
-    plot_sensitivity(sens, out)
+    # one tick per step: inputs, apodizer, E0 + dE_i + throughput (the long one: one
+    # propagation per mode and wavelength), FITS product, tables, figures
+    with Steps(6, "yieldao coronagraph", enabled=not args.no_progress) as bar:
+        bar.step(f"modes from {args.modes}" if args.modes else f"series {args.series}: PCA")
+        pupil, modes, coeffs, series = _inputs(args)
+        modes = modes[:args.n_modes]
+        coeffs = None if coeffs is None else coeffs[:args.n_modes]
+        trans = np.asarray(getattr(pupil, "transmission", pupil), float)
+        n = trans.shape[0]
+        meta = {"series": series}
+        bar.step("apodizer LP design" if args.design else "apodizer")
+        if args.design:
+            design = design_apodizer(trans, params, block=params.design_block)
+            apod = design.apodizer
+            write_apodizer(out / "apodizer.fits", apod, config=config,
+                           provenance=_provenance(args, len(modes)))
+            record = {k: v for k, v in vars(design).items() if k != "apodizer"}
+            atomic_write_bytes(out / "apodizer_design.json",
+                               (json.dumps(record, indent=1) + "\n").encode())
+            bar.bar.write(f"LP design: {design.n_variables} variables x {design.n_constraints} "
+                          f"constraints, solved in {design.solve_time_s:.1f} s "
+                          f"({design.status}), transmission {design.transmission:.3f}",
+                          file=sys.stdout)
+            meta.update(apodizer="LP design", design_transmission=design.transmission,
+                        design_solve_time_s=design.solve_time_s)
+        elif args.apodizer == "default":
+            apod = default_apodizer(n, params)
+            meta.update(apodizer=params.apodizer, design_record=json.dumps(
+                default_apodizer_record(params).get("design_band", {})))
+        else:
+            apod = load_apodizer(args.apodizer, n)
+            meta.update(apodizer=str(args.apodizer))
+        bar.step(f"E0, dE_i of {len(modes)} modes x {params.n_wavelengths} wavelengths, "
+                 "throughput")
+        sens = compute_sensitivity(pupil, modes, apod, params, cache_dir=args.cache,
+                                   label=f"APLC {series}".strip(), metadata=meta)
+        bar.step("sensitivity.fits")
+        sens.to_fits(out / "sensitivity.fits", config=config,
+                     provenance=_provenance(args, len(modes)))
+        bar.step("tables")
+        _write_tables(sens, coeffs, series, out, params, meta.get("apodizer"))
+        bar.step("figures")
+        plot_sensitivity(sens, out)
     print(f"static dark-hole contrast {sens.static_contrast():.3g}; wrote {out}")
     return 0
 

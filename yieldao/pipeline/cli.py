@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..cli import positive_int as _positive_int
+from ..cli import add_progress_argument, positive_int as _positive_int
 from .demo import DemoSettings, run_demo
 
 COMMAND = "demo"
@@ -21,7 +21,7 @@ def add_arguments(p):
                    help="contrast sweep on 'processes' or a Dask scheduler tcp://host:port")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="local processes with --scheduler processes (default: all cores)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_progress_argument(p)
 
 
 def run(args, config) -> int:

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 
 from .._io import check_output_dir
-from ..ao.model import parse_magnitudes
 from ..contrast.products import map_from_arrays
 from ..errors import InputError
 from .contrast_outputs import write_contrast_outputs
@@ -16,35 +15,33 @@ from .scenario import (CONTROLLERS, SYNTHETIC_SERIES, ContrastScenario, SweepTas
                        scenario_sweep_compute, series_file_hash,
                        write_scenario_yip)
 from .sweep import check_scheduler_reachable, run_sweep
-from ..cli import float_list, int_list, positive_int
+from ..cli import (add_progress_argument, add_wfs_argument, choice_list, float_list, int_list,
+                   magnitude_list, positive_int, str_list)
 
 COMMAND = "contrast"
 HELP = ("contrast stage: long-exposure raw contrast I = |E0|^2 + sum var_i |dE_i|^2 with the "
         "AO residual variances, vs separation and guide-star magnitude (paper section 4.2)")
 
 
-def _csv(text, cast=str):
-    return [cast(v) for v in str(text).split(",") if v.strip()]
-
-
 def add_arguments(p):
-    p.add_argument("--series", default="A,B,C",
+    p.add_argument("--series", default="A,B,C", type=str_list,
                    help="comma list of A, B, C, random or OPD cube files (FITS/NPY/NPZ on the "
                         "128-px LUVOIR-A pupil)")
     p.add_argument("--controller", default="integrator,predictive",
-                   help=f"comma list of {', '.join(CONTROLLERS)} (open = no AO)")
-    p.add_argument("--npix", default="64", type=int_list,
-                   help="comma list of WFS pixels across the pupil (default 64)")
-    p.add_argument("--rates", default=None, type=float_list,
-                   help="comma list of loop rates [Hz]; best per magnitude (default "
-                        "config loop.rates_hz = 100,1000)")
-    p.add_argument("--mags", default=None,
+                   type=choice_list(CONTROLLERS, "integrator,predictive"),
+                   help=f"comma list of {', '.join(CONTROLLERS)} (open = no AO; default "
+                        "integrator,predictive)")
+    p.add_argument("--npix", default=None, type=int_list, metavar="N[,N...]",
+                   help="comma list of WFS pixels across the pupil, e.g. 32,64 (default "
+                        "config wfs.pixels_across_pupil = 64)")
+    p.add_argument("--rates", "--rate", dest="rates", default=None, type=float_list,
+                   metavar="HZ[,HZ...]",
+                   help="comma list of loop rates [Hz], e.g. 100,1000; best per magnitude "
+                        "(default config loop.rates_hz = 100,1000)")
+    p.add_argument("--mags", default=None, type=magnitude_list,
                    help="guide-star V magnitudes 'start:stop:step' or a comma list "
                         "(default config loop: -4:11:0.5)")
-    p.add_argument("--wfs", choices=("zernike", "ideal"), default=None,
-                   help="WFS noise model: zernike (Zernike WFS on the apodized pupil, the "
-                        "paper's Fig. 17) or ideal (beta = 1); default wfs.noise_model "
-                        "(zernike)")
+    add_wfs_argument(p)
     p.add_argument("--sensitivity", choices=("model", "table1"), default="model",
                    help="model: the package's APLC; table1: the paper's per-mode |dE|^2")
     p.add_argument("--figure12", action="store_true",
@@ -65,6 +62,7 @@ def add_arguments(p):
     p.add_argument("--workers", type=positive_int, default=None,
                    help="local processes with --scheduler processes (default: all cores)")
     p.add_argument("--cache", default=None, help="cache folder (default OUT/cache)")
+    add_progress_argument(p)
     p.add_argument("--out", default="yieldao-out/contrast", help="output folder")
 
 
@@ -87,12 +85,12 @@ def _preflight(scenarios, config):
 
 
 def scenarios_from_args(args, config):
-    mags = tuple(parse_magnitudes(args.mags) if args.mags else config.loop.magnitude_grid())
+    mags = tuple(args.mags) if args.mags else tuple(config.loop.magnitude_grid())
+    npixs = args.npix or [config.wfs.pixels_across_pupil]
     rates = tuple(args.rates) if args.rates else tuple(config.loop.rates_hz)
     base = [ContrastScenario(series=s, controller=c, rates_hz=rates, n_pix=n, magnitudes=mags,
                              wfs=args.wfs, sensitivity=args.sensitivity, seed=args.seed)
-            for s, c, n in itertools.product(_csv(args.series), _csv(args.controller),
-                                             args.npix)]
+            for s, c, n in itertools.product(args.series, args.controller, npixs)]
     fig12 = []
     if args.figure12:
         fig12 = figure12_scenarios(mags, config.wfs.pixels_sweep, args.seed, wfs=args.wfs,
@@ -128,6 +126,7 @@ def run(args, config) -> int:
     tasks = [SweepTask(sc, config, cache) for sc in scenarios]
     done = run_sweep(tasks, scenario_sweep_compute, out / "scenarios", scheduler=args.scheduler,
                      n_workers=args.workers, desc="contrast scenarios",
+                     progress=not args.no_progress,
                      connect_timeout_s=args.scheduler_timeout)
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
     write_contrast_outputs(maps, out, fig12=fig12, fig13=fig13, config=config)

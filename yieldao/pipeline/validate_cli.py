@@ -2,9 +2,12 @@
 analytic AO and contrast model (issue 12; see :mod:`yieldao.pipeline.validate`)."""
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
-from ..ao.model import parse_magnitudes
+import numpy as np
+
+from ..cli import add_wfs_argument, choice_list, magnitude_list, positive_int
 from ..errors import InputError
 from .validate import ValidationSettings, run_validation
 
@@ -13,43 +16,59 @@ HELP = ("check the analytic model: frame-by-frame closed-loop simulation of the 
         "controllers and APLC propagation of the residual OPD frames vs the transfer-function "
         "residuals and the modal contrast formula (paper sections 2.3, 3, 4)")
 
+#: Controllers the time-domain simulation runs (``bound`` is a variance, not a controller).
+SIMULATED_CONTROLLERS = ("integrator", "predictive", "lqg")
+
 
 def add_arguments(p):
-    p.add_argument("--series", default="B", help="A, B, C or an OPD cube file (FITS/NPY)")
+    p.add_argument("--series", default="B",
+                   help="A, B, C or an OPD cube file (FITS/NPY) (default B)")
     p.add_argument("--controller", default="integrator,predictive,lqg",
-                   help="comma-separated list of integrator, predictive, lqg")
-    p.add_argument("--mags", default="-4,0,5", help="guide-star V magnitudes: 'a,b,c' or "
-                   "'start:stop:step'")
-    p.add_argument("--rate", type=float, default=1000.0, help="loop rate [Hz]")
-    p.add_argument("--npix", type=int, default=64, help="Zernike WFS pixels across the pupil")
-    p.add_argument("--frames", type=int, default=40_000, help="simulated loop frames")
-    p.add_argument("--realisations", type=int, default=4)
+                   type=choice_list(SIMULATED_CONTROLLERS, "integrator,predictive"),
+                   help="comma list of integrator, predictive, lqg (default all three)")
+    p.add_argument("--mags", default="-4,0,5", type=magnitude_list,
+                   help="guide-star V magnitudes: a comma list or 'start:stop:step' "
+                        "(default -4,0,5)")
+    p.add_argument("--rate", type=float, default=1000.0,
+                   help="loop rate [Hz] of the simulated loop (default 1000)")
+    p.add_argument("--npix", type=positive_int, default=None,
+                   help="WFS pixels across the pupil (default config "
+                        "wfs.pixels_across_pupil = 64)")
+    add_wfs_argument(p)
+    p.add_argument("--frames", type=int, default=40_000,
+                   help="simulated loop frames per realisation (>= 1000; default 40000)")
+    p.add_argument("--realisations", type=positive_int, default=4,
+                   help="independent noise/disturbance realisations of the simulation "
+                        "(default 4)")
     p.add_argument("--pupil-frames", type=int, default=2000,
                    help="OPD frames propagated through the APLC per controller and magnitude "
-                        "(0: no pupil-plane check)")
+                        "(0: no pupil-plane check; default 2000)")
     p.add_argument("--truncation-frames", type=int, default=2000,
-                   help="frames of the open-loop truncation check (0: skip)")
-    p.add_argument("--seed", type=int, default=0)
+                   help="frames of the open-loop truncation check (0: skip; default 2000)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the synthetic series and of the simulated noise (default 0)")
     p.add_argument("--out", default="yieldao-out/validate", help="output folder")
 
 
 def run(args, config) -> int:
-    ctrls = [c.strip() for c in args.controller.split(",") if c.strip()]
-    if not ctrls:
-        raise InputError("--controller must name at least one controller")
+    ctrls = list(args.controller)
+    n_pix = config.wfs.pixels_across_pupil if args.npix is None else args.npix
     for name, v, lo in (("--frames", args.frames, 1000), ("--realisations", args.realisations, 1),
                         ("--pupil-frames", args.pupil_frames, 0),
                         ("--truncation-frames", args.truncation_frames, 0),
-                        ("--npix", args.npix, 1)):
+                        ("--npix", n_pix, 1)):
         if v < lo:
             raise InputError(f"{name} = {v} must be >= {lo}")
     if not args.rate > 0:
         raise InputError(f"--rate = {args.rate} must be > 0")
-    s = ValidationSettings(rate_hz=args.rate, n_pix=args.npix, n_frames=args.frames,
+    if args.wfs is not None:       # the one sensor constructor reads config wfs.noise_model
+        config = dataclasses.replace(config, wfs=dataclasses.replace(config.wfs,
+                                                                     noise_model=args.wfs))
+    s = ValidationSettings(rate_hz=args.rate, n_pix=n_pix, n_frames=args.frames,
                            n_realisations=args.realisations, n_pupil_frames=args.pupil_frames,
                            n_truncation_frames=args.truncation_frames, seed=args.seed)
     out = Path(args.out)
-    r = run_validation(args.series, ctrls, parse_magnitudes(args.mags), out, config, s,
+    r = run_validation(args.series, ctrls, np.asarray(args.mags, float), out, config, s,
                        cache_dir=out / "cache")
     v = r["validation"]
     print(f"yieldao validate: {len(v)} (controller, magnitude, mode) rows -> {out}")

@@ -7,7 +7,7 @@ from .._io import atomic_path
 from . import (get_series, modal_psd, modes_table, pca_decompose, write_modes_fits,
                write_psd_csv)
 from .plots import plot_modes, plot_psds
-from ..cli import positive_int
+from ..cli import Steps, add_progress_argument, positive_int
 from .._fitsmeta import file_provenance
 from .series import write_opd_fits
 
@@ -29,16 +29,21 @@ def add_arguments(p):
                    help="low-frequency cut-off [Hz] (synthetic default 1, files: none)")
     p.add_argument("--write-series", action="store_true",
                    help="also write the OPD cube as series.fits")
+    add_progress_argument(p)
     p.add_argument("--out", default="yieldao-out/modes", help="output folder")
 
 
 def run(args, config) -> int:
-    import sys
     out = Path(args.out)
+    with Steps(5, "yieldao modes", enabled=not args.no_progress) as bar:
+        lines = _run(args, config, out, bar.step)
+    print("\n".join(lines))
+    return 0
 
-    def step(text):                       # progress on stderr: the PCA takes ~1 min
-        print(f"modes: {text} ...", file=sys.stderr, flush=True)
 
+def _run(args, config, out: Path, step) -> list:
+    """The command's work; ``step(text)`` ticks the progress bar (the PCA takes ~1 min).
+    Returns the summary lines printed once the bar is closed."""
     step(f"series {args.series}")
     series = get_series(args.series, config, seed=args.seed, sample_rate_hz=args.rate,
                         highpass_hz=args.highpass_hz)
@@ -50,6 +55,7 @@ def run(args, config) -> int:
     step(f"PSDs of {basis.n_modes} modes")
     psd = modal_psd(basis)
     table = modes_table(basis, psd)
+    step("modes.fits, psd.csv, tables")
     out.mkdir(parents=True, exist_ok=True)
     with atomic_path(out / "modes_table.csv") as tmp:
         table.to_csv(tmp, index=False, float_format="%.6g")
@@ -64,12 +70,12 @@ def run(args, config) -> int:
         provenance["HPASSHZ"] = float(args.highpass_hz)  # [Hz] given on the command line
     write_modes_fits(basis, out / "modes.fits", provenance, config=config)
     write_psd_csv(psd, out / "psd.csv")
+    step("figures")
     plot_modes(basis, out / "modes.png")
     plot_psds(psd, out / "psd.png")
     if args.write_series:
         write_opd_fits(series, out / "series.fits", config=config, provenance=provenance)
-    print(f"series {series.name}: {series.n_frames} frames at {series.sample_rate_hz:g} Hz, "
-          f"total RMS {series.rms_m() * 1e12:.2f} pm")
-    print(table.head(10).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
-    print(f"wrote {out}/modes_table.csv, modes.fits, psd.csv, modes.png, psd.png")
-    return 0
+    return [f"series {series.name}: {series.n_frames} frames at {series.sample_rate_hz:g} "
+            f"Hz, total RMS {series.rms_m() * 1e12:.2f} pm",
+            table.head(10).to_string(index=False, float_format=lambda v: f"{v:.3g}"),
+            f"wrote {out}/modes_table.csv, modes.fits, psd.csv, modes.png, psd.png"]

@@ -19,11 +19,11 @@ import dataclasses
 from pathlib import Path
 
 from .._io import atomic_path
-from ..errors import InputError
 from ..contrast.fits_io import from_fits
 from .catalog import load_catalog
 from .plots import plot_relative_yield, plot_targets
-from .scenarios import allocation_table, prepare, run_scenarios, summary_table
+from .scenarios import SCENARIOS, allocation_table, prepare, run_scenarios, summary_table
+from ..cli import choice_list, float_list, positive_int
 
 COMMAND = "yield"
 HELP = ("AYO-style EEC yield: completeness with a noise floor proportional to the raw "
@@ -35,31 +35,22 @@ def add_arguments(parser) -> None:
                         help="ContrastMap FITS file (yieldao.contrast.fits_io) with AO")
     parser.add_argument("--contrast-no-ao", metavar="MAPFILE",
                         help="open-loop ContrastMap FITS (enables scenario no-ao)")
-    parser.add_argument("--floor", default=None, metavar="F1,F2",
+    parser.add_argument("--floor", default=None, metavar="F1,F2", type=float_list,
                         help="5-sigma noise floor as fractions of the raw contrast "
                              "(default: yields.noise_floor_fractions = 0.5,0.1)")
     parser.add_argument("--scenario", default=None,
+                        type=choice_list(SCENARIOS, "stable,lgs"),
                         help="comma list of stable, lgs, no-ao, ngs-weighted, ngs (default: "
                              "stable,lgs,ngs-weighted,ngs, plus no-ao with --contrast-no-ao)")
     parser.add_argument("--catalog", metavar="FILE",
                         help="star catalogue (CSV/VOTable/FITS); default packaged ExoCat-1")
-    parser.add_argument("--planets", type=int, metavar="N",
+    parser.add_argument("--planets", type=positive_int, metavar="N",
                         help="Monte Carlo EECs per star (default yields.n_planets_per_star)")
     parser.add_argument("--allow-map-mismatch", action="store_true",
                         help="accept yields.detection_bandwidth_fraction, collecting_area_m2 "
                              "or telescope_diameter_m that differ from the contrast map's "
                              "(default: error naming both values)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
-
-
-def _floats(text: str, name: str):
-    try:
-        vals = tuple(float(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise InputError(f"--{name} = {text!r} must be a comma list of numbers") from None
-    if not vals:
-        raise InputError(f"--{name} is empty")
-    return vals
 
 
 def run(args, config) -> int:
@@ -69,10 +60,9 @@ def run(args, config) -> int:
         p = dataclasses.replace(p, n_planets_per_star=args.planets)
     if getattr(args, "allow_map_mismatch", False):
         p = dataclasses.replace(p, allow_map_mismatch=True)
-    floors = p.noise_floor_fractions if args.floor is None else _floats(args.floor, "floor")
-    text = args.scenario or ("stable,lgs,ngs-weighted,ngs"
-                             + (",no-ao" if args.contrast_no_ao else ""))
-    scenarios = tuple(s.strip() for s in text.split(",") if s.strip())
+    floors = p.noise_floor_fractions if args.floor is None else tuple(args.floor)
+    scenarios = tuple(args.scenario or (["stable", "lgs", "ngs-weighted", "ngs"]
+                                        + (["no-ao"] if args.contrast_no_ao else [])))
     cmap = from_fits(args.contrast)
     no_ao = from_fits(args.contrast_no_ao) if args.contrast_no_ao else None
     catalog = load_catalog(args.catalog)
