@@ -17,7 +17,10 @@ import importlib
 import re
 import sys
 
+from tqdm.auto import tqdm
+
 from . import __version__
+from .ao.model import parse_magnitudes
 from .config import config_to_toml, load_config
 from .errors import InputError
 from ._io import check_output_dir
@@ -107,7 +110,6 @@ str_list.example = "A,B"
 def magnitude_list(text) -> tuple:
     """argparse type: guide-star V magnitudes as a comma list (``-4,0,5``) or an inclusive
     range ``start:stop:step`` (:func:`yieldao.ao.model.parse_magnitudes`)."""
-    from .ao.model import parse_magnitudes
     try:
         return tuple(float(m) for m in parse_magnitudes(str(text).strip()))
     except InputError as exc:
@@ -132,11 +134,11 @@ def add_progress_argument(p) -> None:
                    help="no progress bars (they go to stderr)")
 
 
-def add_wfs_argument(p) -> None:
-    """``--wfs``: the same choices, default and help in every command that builds a sensor
-    (default None = the configuration's ``wfs.noise_model``)."""
-    from .pipeline.sensors import WFS_KINDS
-    p.add_argument("--wfs", choices=WFS_KINDS, default=None,
+def add_wfs_argument(p, kinds) -> None:
+    """``--wfs``: the same choices (``kinds``: :data:`yieldao.pipeline.sensors.WFS_KINDS`),
+    default and help in every command that builds a sensor (default None = the
+    configuration's ``wfs.noise_model``)."""
+    p.add_argument("--wfs", choices=tuple(kinds), default=None,
                    help="WFS noise model: zernike (linear Zernike WFS of the modes behind "
                         "the apodizer, the paper's Fig. 17) or ideal (beta / sqrt(N_ph) per "
                         "mode); default: config wfs.noise_model (zernike)")
@@ -151,7 +153,6 @@ class Steps:
     """
 
     def __init__(self, total: int, desc: str, enabled: bool = True, unit: str = "step"):
-        from tqdm.auto import tqdm
         self.bar = tqdm(total=total, desc=desc, unit=unit, file=sys.stderr,
                         disable=not enabled, dynamic_ncols=True)
         self._open = False

@@ -11,6 +11,9 @@ from __future__ import annotations
 import ast
 import dataclasses
 import functools
+import inspect
+import io
+import tokenize
 import sys
 from pathlib import Path
 
@@ -19,6 +22,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from . import defaults as _defaults_module
 from .defaults import Config
 from .errors import InputError
 
@@ -216,12 +220,8 @@ def _source_comments() -> tuple:
     :mod:`yieldao.defaults` (the one copy of them): ``({class: docstring}, {(class,
     field): text})``. A field's text is its ``#:`` comment block (the lines right above
     it), its trailing ``# ...`` comment and an attribute docstring below it, if any."""
-    import inspect
-    import io
-    import tokenize
-    from . import defaults
     try:
-        src = inspect.getsource(defaults)
+        src = inspect.getsource(_defaults_module)
     except (OSError, TypeError):       # no source shipped (frozen install): no comments
         return {}, {}
     lines = src.splitlines()

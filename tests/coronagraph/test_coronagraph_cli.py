@@ -34,7 +34,11 @@ def test_cli_writes_the_product_tables_and_figures(modes_dir, tmp_path, capsys):
     for name in ("E0.png", "dE_modes.png", "static_profile.png", "throughput.png",
                  "throughput.csv", "summary.json"):
         assert (out / name).stat().st_size > 0
-    assert "static dark-hole contrast" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "static dark-hole contrast" in captured.out
+    # issue 15: a progress bar of the steps on stderr (none on stdout), E0/dE_i named
+    assert "yieldao coronagraph" in captured.err and "6/6" in captured.err
+    assert "E0, dE_i of 3 modes" in captured.err and "yieldao coronagraph" not in captured.out
     # issue 15: the product records the configuration and the input it was made from
     import hashlib
 

@@ -14,7 +14,7 @@ from .plots import (plot_psd_before_after, plot_residuals_vs_magnitude, plot_tra
 from .products import best_per_magnitude, write_residuals_csv
 from ..wavefront import read_modes_fits, read_psd_csv
 from ..wavefront import get_series, modal_psd, pca_decompose
-from ..pipeline.sensors import wfs_for
+from ..pipeline.sensors import WFS_KINDS, wfs_for
 from .._io import atomic_path
 from .model import residual_psd
 from ..cli import (Steps, add_progress_argument, add_wfs_argument, float_list, int_list,
@@ -51,7 +51,7 @@ def add_arguments(p):
     p.add_argument("--npix", type=int_list, default=None, metavar="N[,N...]",
                    help="comma list of WFS pixels across the pupil, e.g. 32,64; several: "
                         "best per magnitude (default config wfs.pixels_across_pupil = 64)")
-    add_wfs_argument(p)
+    add_wfs_argument(p, WFS_KINDS)
     p.add_argument("--apodizer", default=None, metavar="APOD.fits",
                    help="(N, N) apodizer amplitude in the WFS beam (.npy or .fits, same "
                         "sampling as the modes); 'default' (the default) = the shipped APLC "

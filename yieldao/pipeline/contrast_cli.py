@@ -14,6 +14,7 @@ from .scenario import (CONTROLLERS, SYNTHETIC_SERIES, ContrastScenario, SweepTas
                        design_grid, figure12_scenarios, figure13_scenarios,
                        scenario_sweep_compute, series_file_hash,
                        write_scenario_yip)
+from .sensors import WFS_KINDS
 from .sweep import check_scheduler_reachable, run_sweep
 from ..cli import (add_progress_argument, add_wfs_argument, choice_list, float_list, int_list,
                    magnitude_list, positive_int, str_list)
@@ -41,7 +42,7 @@ def add_arguments(p):
     p.add_argument("--mags", default=None, type=magnitude_list,
                    help="guide-star V magnitudes 'start:stop:step' or a comma list "
                         "(default config loop: -4:11:0.5)")
-    add_wfs_argument(p)
+    add_wfs_argument(p, WFS_KINDS)
     p.add_argument("--sensitivity", choices=("model", "table1"), default="model",
                    help="model: the package's APLC; table1: the paper's per-mode |dE|^2")
     p.add_argument("--figure12", action="store_true",

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..cli import add_wfs_argument, choice_list, magnitude_list, positive_int
 from ..errors import InputError
+from .sensors import WFS_KINDS
 from .validate import ValidationSettings, run_validation
 
 COMMAND = "validate"
@@ -34,7 +35,7 @@ def add_arguments(p):
     p.add_argument("--npix", type=positive_int, default=None,
                    help="WFS pixels across the pupil (default config "
                         "wfs.pixels_across_pupil = 64)")
-    add_wfs_argument(p)
+    add_wfs_argument(p, WFS_KINDS)
     p.add_argument("--frames", type=int, default=40_000,
                    help="simulated loop frames per realisation (>= 1000; default 40000)")
     p.add_argument("--realisations", type=positive_int, default=4,
