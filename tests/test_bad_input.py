@@ -362,7 +362,7 @@ def test_modes_fits_records_date_version_and_input_hash(cubes, tmp_path, capsys)
     from yieldao import __version__
     rc, _, err = run_cli(capsys, "modes", "--series", cubes["b128"], "--n-modes", "3",
                          "--out", tmp_path / "m")
-    assert rc == 0 and "modes: PCA of 64 frames" in err         # progress on stderr
+    assert rc == 0 and "yieldao modes" in err and "PCA of 64 frames" in err  # tqdm, stderr
     hdr = fits.getheader(tmp_path / "m" / "modes.fits")
     assert hdr["SRCSHA"] == hashlib.sha256(cubes["b128"].read_bytes()).hexdigest()
     assert hdr["CREATOR"] == f"yieldao {__version__}" and hdr["DATE"].startswith("20")

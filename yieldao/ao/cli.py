@@ -8,7 +8,7 @@ import numpy as np
 from ..defaults import CONTROLLED_MODES
 from ..coronagraph.apodizer import load_apodizer
 from ..errors import InputError
-from .model import modal_residuals, parse_magnitudes
+from .model import modal_residuals
 from .plots import (plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions,
                     plot_zonal_sensitivity)
 from .products import best_per_magnitude, write_residuals_csv
