@@ -38,9 +38,10 @@ def test_lqg_acceptable_never_worse_than_integrator_and_catches_line():
     psd = analytic_psd()
     grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 100.0)
     noise = noise_for(100.0)
-    g, vi = optimize_integrator(grid, noise)
-    a, b, v, is_lqg = optimize_lqg(grid, noise, psd.freq_hz, psd.psd_m2_per_hz,
-                                   integrator=(g, vi))
+    integ = optimize_integrator(grid, noise)
+    vi = integ.residual_variance_m2
+    fit = optimize_lqg(grid, noise, psd.freq_hz, psd.psd_m2_per_hz, integrator=integ)
+    a, b, v, is_lqg = fit.a, fit.b, fit.residual_variance_m2, fit.model_based
     assert np.all(v <= vi * (1 + 1e-12))
     assert np.all(check_controller(1e-2, a, b).acceptable)
     assert is_lqg[1, 2] and v[1, 2] < 0.75 * vi[1, 2]        # 16.5 Hz line at V = 0

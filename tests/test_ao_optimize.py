@@ -62,7 +62,8 @@ def test_integrator_gain_is_global_minimum_over_stable_range():
     psd = analytic_psd()
     grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 1000.0)
     noise = noise_for(1000.0)
-    gain, var = optimize_integrator(grid, noise)
+    fit = optimize_integrator(grid, noise)
+    gain, var = fit.gain, fit.residual_variance_m2
     gmax = max_integrator_gain(1e-3)
     assert gmax == pytest.approx(np.pi ** 2 / 9 / 2.5, rel=1e-3)   # GM >= 2.5 binds
     dense = np.linspace(0, gmax, 3001)
@@ -85,9 +86,12 @@ def test_predictive_never_worse_than_integrator_and_catches_vibration():
     psd = analytic_psd()
     grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 100.0)
     noise = noise_for(100.0)
-    gain, var_int = optimize_integrator(grid, noise)
-    a, b, var_pred = optimize_predictive(grid, noise, integrator_gain=gain, n_random=256,
-                                         n_iter=40, seed=3)
+    fit = optimize_integrator(grid, noise)
+    gain, var_int = fit.gain, fit.residual_variance_m2
+    pred = optimize_predictive(grid, noise, integrator_gain=gain, n_random=256, n_iter=40,
+                               seed=3)
+    a, b, var_pred = pred.a, pred.b, pred.residual_variance_m2
+    assert pred.kind == "predictive"
     assert np.all(var_pred <= var_int * (1 + 1e-12))
     # the 16.5 Hz line (mode 3) is beyond a 100 Hz integrator's bandwidth: bright star,
     # predictive removes at least half of the integrator's residual variance
@@ -103,7 +107,8 @@ def test_predictive_residual_is_monotone_in_magnitude():
     psd = analytic_psd().truncate(3)
     mags = np.arange(-4.0, 11.0, 1.0)
     grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 100.0)
-    _, _, var = optimize_predictive(grid, noise_for(100.0, 3, mags), n_random=256, n_iter=30)
+    var = optimize_predictive(grid, noise_for(100.0, 3, mags), n_random=256,
+                              n_iter=30).residual_variance_m2
     assert np.all(np.diff(var, axis=0) >= -1e-12 * var[1:])
 
 
@@ -113,8 +118,8 @@ def test_predictive_is_seeded_and_deterministic():
     noise = noise_for(100.0, 2, MAGS[:2])
     r1 = optimize_predictive(grid, noise, n_random=128, n_iter=10, seed=7)
     r2 = optimize_predictive(grid, noise, n_random=128, n_iter=10, seed=7)
-    for x, y in zip(r1, r2):
-        np.testing.assert_array_equal(x, y)
+    for name in ("a", "b", "residual_variance_m2"):
+        np.testing.assert_array_equal(getattr(r1, name), getattr(r2, name))
 
 
 def test_vectorised_equals_one_mode_at_a_time():

@@ -37,7 +37,8 @@ from scipy.ndimage import median_filter
 from scipy.signal import ss2tf
 
 from ..defaults import LoopParams
-from .optimize import EvaluationGrid, _acceptable, _check_noise, transfer_integrals
+from .optimize import (EvaluationGrid, FittedController, _acceptable, _check_noise,
+                       transfer_integrals)
 from ..errors import InputError
 
 __all__ = ["fit_disturbance_model", "kalman_controller", "optimize_lqg"]
@@ -182,12 +183,13 @@ def optimize_lqg(grid: EvaluationGrid, noise_psd_m2_per_hz, freq_hz, psd_m2_per_
     grid : EvaluationGrid  of the loop rate
     noise_psd_m2_per_hz : (n_mag, n_modes)
     freq_hz, psd_m2_per_hz : the full-resolution input PSDs (for the model fit)
-    integrator : (gain, variance) of :func:`~yieldao.ao.optimize.optimize_integrator`, the
+    integrator : FittedController of :func:`~yieldao.ao.optimize.optimize_integrator`, the
         fallback.
 
     Returns
     -------
-    a : (n_mag, n_modes, k_a), b : (n_mag, n_modes, k_b), residual_variance_m2, is_lqg (bool)
+    FittedController  (a : (n_mag, n_modes, k_a), b : (n_mag, n_modes, k_b); ``model_based``
+    True where the Kalman controller is used)
     """
     n_modes = grid.psd_m2_per_hz.shape[0]
     noise = _check_noise(noise_psd_m2_per_hz, n_modes)
@@ -195,7 +197,7 @@ def optimize_lqg(grid: EvaluationGrid, noise_psd_m2_per_hz, freq_hz, psd_m2_per_
     T = grid.period_s
     if abs(loop.pure_delay_frames - round(loop.pure_delay_frames)) > 1e-9:
         raise InputError(f"LQG needs an integer pure delay, got {loop.pure_delay_frames}")
-    gain, var_int = integrator
+    gain, var_int = integrator.gain, integrator.residual_variance_m2
     cands = {}   # (mag, mode) -> list of (a, b)
     for m in range(n_modes):
         model = fit_disturbance_model(freq_hz, psd_m2_per_hz[m], T, max_lines)
@@ -218,7 +220,7 @@ def optimize_lqg(grid: EvaluationGrid, noise_psd_m2_per_hz, freq_hz, psd_m2_per_
     var = np.array(var_int, dtype=float, copy=True)
     is_lqg = np.zeros((n_mag, n_modes), bool)
     if not cands:
-        return a_out, b_out, var, is_lqg
+        return FittedController(a_out, b_out, var, "lqg", is_lqg)
     keys = list(cands)
     flat_a = np.array([np.pad(a, (0, ka - len(a))) for k in keys for a, _ in cands[k]])
     flat_b = np.array([np.pad(b, (0, kb - len(b))) for k in keys for _, b in cands[k]])
@@ -239,4 +241,4 @@ def optimize_lqg(grid: EvaluationGrid, noise_psd_m2_per_hz, freq_hz, psd_m2_per_
         a_out[better, m] = flat_a[sel[best[better]]]
         b_out[better, m] = flat_b[sel[best[better]]]
         is_lqg[better, m] = True
-    return a_out, b_out, var, is_lqg
+    return FittedController(a_out, b_out, var, "lqg", is_lqg)

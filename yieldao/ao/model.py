@@ -192,15 +192,12 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
         return _product("bound", psd=psd, mags=mags, rate_hz=rate_hz, noise_model=noise_model,
                         loop=loop, grid=grid, noise=noise, a=a, b=a.copy(),
                         var=bd.variance_m2, rep=rep)
-    gain, var_int = optimize_integrator(grid, noise, loop)
-    if controller == "integrator":
-        a, b = gain[..., None], np.ones(gain.shape + (1,))
-        var = var_int
-    elif controller == "predictive":
-        a, b, var = optimize_predictive(grid, noise, loop, integrator_gain=gain, seed=seed)
-    else:
-        a, b, var, _ = optimize_lqg(grid, noise, psd.freq_hz, psd.psd_m2_per_hz, loop,
-                                    integrator=(gain, var_int))
+    fit = optimize_integrator(grid, noise, loop)
+    if controller == "predictive":
+        fit = optimize_predictive(grid, noise, loop, integrator_gain=fit.gain, seed=seed)
+    elif controller == "lqg":
+        fit = optimize_lqg(grid, noise, psd.freq_hz, psd.psd_m2_per_hz, loop, integrator=fit)
+    a, b, var = fit.a, fit.b, fit.residual_variance_m2
     rep = check_controller(T, a, b, loop.pure_delay_frames, loop.min_gain_margin,
                            loop.min_phase_margin_deg)
     if not np.all(rep.acceptable):   # optimisers only return acceptable controllers

@@ -17,6 +17,8 @@ configured minimum margins (defaults GM >= 2.5, PM >= 45 deg, ``LoopParams``).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..defaults import LoopParams
@@ -25,7 +27,8 @@ from .stability import acceptable
 from .transfer import h_wfs, integrator_coefficients
 
 __all__ = ["EvaluationGrid", "evaluation_grid", "transfer_integrals", "max_integrator_gain",
-           "optimize_integrator", "optimize_predictive", "residual_variance"]
+           "optimize_integrator", "optimize_predictive", "residual_variance",
+           "FittedController"]
 
 #: Number of gains of the coarse integrator grid (plus gain 0).
 N_COARSE_GAINS = 96
@@ -290,7 +293,33 @@ def _check_noise(noise_psd, n_modes):
     return noise
 
 
-def optimize_integrator(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopParams = LoopParams()):
+@dataclass(frozen=True)
+class FittedController:
+    """Controllers fitted per (magnitude, mode) by an optimiser, with the residual variance
+    each reaches (eq. 27 (``Predictive_controller``) form ``A / B``).
+
+    a : (n_mag, n_modes, p + 1)  numerator coefficients (the integrator: ``a_0`` = gain)
+    b : (n_mag, n_modes, q)  denominator coefficients (the integrator: ``b_1`` = 1)
+    residual_variance_m2 : (n_mag, n_modes)  eq. 3 (``PSDcorrection``) on the grid
+    kind : "integrator", "predictive" or "lqg"
+    model_based : (n_mag, n_modes) bool or None  LQG only: True where the Kalman
+        controller beat the integrator it falls back to
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    residual_variance_m2: np.ndarray
+    kind: str
+    model_based: np.ndarray | None = None
+
+    @property
+    def gain(self) -> np.ndarray:
+        """``a_0`` (n_mag, n_modes): the integrator gain of an integrator."""
+        return self.a[..., 0]
+
+
+def optimize_integrator(grid: EvaluationGrid, noise_psd_m2_per_hz,
+                        loop: LoopParams = LoopParams()) -> FittedController:
     """Optimal integrator gain per (magnitude, mode) (eq. 8 (``optimize_SI``)).
 
     A coarse grid of gains over the margin-constrained stable range ``[0, g_max]``
@@ -301,8 +330,7 @@ def optimize_integrator(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
 
     Returns
     -------
-    gain : (n_mag, n_modes)
-    residual_variance_m2 : (n_mag, n_modes)
+    FittedController  (``gain`` (n_mag, n_modes), ``b = 1``)
     """
     n_modes = grid.psd_m2_per_hz.shape[0]
     noise = _check_noise(noise_psd_m2_per_hz, n_modes)
@@ -343,7 +371,9 @@ def optimize_integrator(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     # gains below MIN_GAIN (time constant > 1e6 frames, DC pole within 1e-6 of z = 1) are
     # indistinguishable from the open loop and numerically marginal: use the open loop
     zero = (open_ <= j_best) | (g_best < MIN_GAIN)
-    return np.where(zero, 0.0, g_best), np.where(zero, open_, j_best)
+    gain = np.where(zero, 0.0, g_best)
+    return FittedController(gain[..., None], np.ones(gain.shape + (1,)),
+                            np.where(zero, open_, j_best), "integrator")
 
 
 def _acceptable(period_s, a, b, loop):
@@ -403,7 +433,7 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
 
     Returns
     -------
-    a : (n_mag, n_modes, p + 1), b : (n_mag, n_modes, q), residual_variance_m2 : (n_mag, n_modes)
+    FittedController  (a : (n_mag, n_modes, p + 1), b : (n_mag, n_modes, q))
     """
     p, q = loop.predictive_p, loop.predictive_q
     if p < 0 or q < 1:
@@ -413,12 +443,12 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     if not ladder:
         th, _, j = _predictive_search(grid, noise, loop, integrator_gain, n_random, n_iter,
                                       n_global_starts, step_tol, seed)
-        return th[..., :p + 1], th[..., p + 1:], j
+        return FittedController(th[..., :p + 1], th[..., p + 1:], j, "predictive")
     lad = noise_ladder(grid)
     _, stack, _ = _predictive_search(grid, lad, loop, None, n_random, n_iter,
                                      n_global_starts, step_tol, seed)
     if integrator_gain is None:
-        integrator_gain, _ = optimize_integrator(grid, noise, loop)
+        integrator_gain = optimize_integrator(grid, noise, loop).gain
     k = p + 1 + q
     th_int = np.zeros(noise.shape + (k,))
     th_int[..., 0] = integrator_gain
@@ -442,7 +472,7 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     th = flat.reshape(n_modes, nc, k)[np.arange(n_modes)[:, None], pick]  # (mode, mag, k)
     th = np.moveaxis(th, 0, 1)
     j = np.take_along_axis(jj, pick[..., None], -1)[..., 0].T
-    return th[..., :p + 1], th[..., p + 1:], j
+    return FittedController(th[..., :p + 1], th[..., p + 1:], j, "predictive")
 
 
 def _predictive_search(grid, noise, loop, integrator_gain, n_random, n_iter, n_global_starts,
@@ -459,7 +489,7 @@ def _predictive_search(grid, noise, loop, integrator_gain, n_random, n_iter, n_g
     lower = np.r_[0.0, -np.ones(k - 1)]
     upper = np.ones(k)
     if integrator_gain is None:
-        integrator_gain, _ = optimize_integrator(grid, noise, loop)
+        integrator_gain = optimize_integrator(grid, noise, loop).gain
     g = np.asarray(integrator_gain, dtype=float)
     theta_int = np.zeros((n_mag, n_modes, k))
     theta_int[..., 0] = g

@@ -105,6 +105,9 @@ class ContrastMap:
     open_loop_rms_m: float | None = None
     modal_variances_m2: np.ndarray | None = None
 
+    #: Optional fields with one entry per magnitude (drop them when changing the grid).
+    PER_MAGNITUDE_FIELDS = ("dark_hole_mean", "residual_rms_m", "loop_rate_hz",
+                            "modal_variances_m2")
     #: Fields the yield stage's photometry needs (besides the core throughput and area).
     PHOTOMETRY_FIELDS = ("sky_throughput", "peak_per_lod2", "bandwidth_fraction",
                          "collecting_area_m2")

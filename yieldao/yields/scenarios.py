@@ -89,8 +89,7 @@ def _prune(catalog, pop: EECPopulation, cmaps, floor_min, p) -> tuple:
     cm0 = cmaps[0]
     best = np.minimum.reduce([m.raw_contrast.min(axis=0) for m in cmaps]
                              + [cm0.static_contrast])
-    per_mag = {f.name: None for f in dataclasses.fields(cm0)
-               if f.name in ("dark_hole_mean", "static_dark_hole_mean")}
+    per_mag = {name: None for name in cm0.PER_MAGNITUDE_FIELDS + ("static_dark_hole_mean",)}
     best_map = dataclasses.replace(cm0, raw_contrast=best[None, :], magnitudes=np.zeros(1),
                                    static_contrast=best, **per_mag)
     phot = planet_photometry(catalog, best_map, p, population=pop)
