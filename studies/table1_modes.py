@@ -4,7 +4,9 @@ Writes ``table1_comparison.csv`` (mode, paper and reproduced RMS [pm] and % vari
 slope, main peaks), ``modes_<S>.png`` and ``psd_<S>.png`` per series, and prints the
 comparison. Runs alone:
 
-    python studies/table1_modes.py --out studies-out/table1
+    python studies/table1_modes.py --out studies-out/table1 [--cache DEMO/cache]
+
+``--cache`` reuses the PCA products of a demo (or of an earlier run), keyed by content.
 """
 from __future__ import annotations
 
@@ -14,23 +16,20 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from yieldao.defaults import SERIES_TOTAL_RMS_PM, table1_rows
-from yieldao.wavefront import band_variance_fraction, generate_series, modal_psd, modes_table
-from yieldao.wavefront import pca_decompose
+from yieldao.defaults import PM, SERIES_TOTAL_RMS_PM, Config, table1_rows
+from yieldao.wavefront import band_variance_fraction, modes_table, series_modes
 from yieldao.wavefront.plots import plot_modes, plot_psds
 
 
-def compare(case: str, seed: int = 0, n_modes: int = 30):
-    series = generate_series(case, seed=seed)
-    basis = pca_decompose(series, n_modes)
-    psd = modal_psd(basis)
+def compare(case: str, seed: int = 0, n_modes: int = 30, cache_dir=None):
+    basis, psd = series_modes(case, Config(), seed=seed, n_modes=n_modes, cache_dir=cache_dir)
     table = modes_table(basis, psd, 10)
     paper = pd.DataFrame(table1_rows(case), columns=["mode", "paper_opd_pm", "paper_var_pct",
                                                      "paper_dE2_1e10"])
     out = paper.merge(table, on="mode")
     out.insert(0, "series", case)
     summary = {"series": case, "paper_total_pm": SERIES_TOTAL_RMS_PM[case],
-               "total_pm": series.rms_m() * 1e12,
+               "total_pm": np.sqrt(basis.total_variance_m2) / PM,
                "first3_pct": 100 * basis.variance_fraction[:3].sum(),
                "first8_pct": 100 * basis.variance_fraction[:8].sum()}
     if case == "B":
@@ -43,12 +42,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="studies-out/table1")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cache", default=None, help="cache folder of the PCA products (e.g. a "
+                    "demo's OUT/cache; default: none)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     tables, summaries = [], []
     for case in "ABC":
-        t, s, basis, psd = compare(case, args.seed)
+        t, s, basis, psd = compare(case, args.seed, cache_dir=args.cache)
         tables.append(t)
         summaries.append(s)
         plot_modes(basis, out / f"modes_{case}.png")

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from ..defaults import Config
 from ..errors import InputError, check_in_range
 from .io import read_modes_fits, read_psd_csv, write_modes_fits, write_psd_csv
@@ -74,9 +76,6 @@ def series_modes(name_or_path: str, config: Config = Config(), *, seed: int = 0,
     The cache key holds the series name (or the file's bytes hash), the seed, the
     ``config.series`` parameters, ``n_modes``, ``rms_scale`` and the package version.
     """
-    import numpy as np
-
-
     n_modes = n_modes or config.series.n_modes
     key_src = name_or_path
     if name_or_path not in ("A", "B", "C", "random"):
