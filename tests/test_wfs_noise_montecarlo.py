@@ -257,3 +257,26 @@ def test_physical_reference_intensity(kind, mag):
     package = _package_frame_variance_rad2(mag, sensor["model"], wfs)
     if mag > 18:
         assert np.all(np.abs(var - package) < N_SIGMA * se), var / package
+
+
+@pytest.mark.parametrize("kind", ["clear", "apodized"])
+def test_reference_intensity_option_matches_the_per_pixel_montecarlo(kind):
+    """``wfs.pixel_noise = "reference_intensity"`` (the package's option beyond the paper's
+    flat assumption): its per-frame modal variance equals the Monte-Carlo with per-pixel
+    counts from the ZWFS reference intensity, photon-limited (V = 5) and mixed (V = 14)."""
+    sensor = _sensor(kind)
+    pupil = _pupil()
+    apod = default_apodizer(N_ARRAY) if kind == "apodized" else None
+    wfs = WFSParams(pixel_noise="reference_intensity")
+    model = zernike_wfs(_orthonormal_modes(pupil.mask), pupil.mask, pupil.transmission, N_PIX,
+                        apodizer=apod, wfs=wfs)
+    assert model.photon_propagation_rad2 is not None
+    for mag in (5.0, 14.0):
+        rate = _photon_rate(mag, wfs=wfs)
+        ft = rate * sensor["mean_fraction"] * PERIOD_S
+        counts = rate * PERIOD_S * sensor["ref_fraction"]
+        rng = np.random.default_rng([13, int(mag), int(kind == "apodized")])
+        var, se = _monte_carlo_variance(rng, counts, wfs.read_noise_e, sensor["recon"], ft)
+        level = model.noise_psd_m2_per_hz([mag], 1.0 / PERIOD_S)[0]
+        package = level / (2 * PERIOD_S) * (2 * np.pi / wfs.central_wavelength_m) ** 2
+        assert np.all(np.abs(var - package) < N_SIGMA * se), (var / package, se / package)

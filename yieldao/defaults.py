@@ -122,6 +122,13 @@ class WFSParams:
     #: V = 0 (paper 30); "ideal" gives +0.5, 10 and 17.3 pm. The paper's results therefore
     #: reflect a sensor noisier than beta = 1, and "zernike" is the default.
     noise_model: str = "zernike"
+    #: Photon noise of the Zernike WFS pixels: "flat" (default, the paper's appendix
+    #: assumption: "the incoming noise is assumed identical on all pixels", at the mean
+    #: flux per pixel) or "reference_intensity" (our option: each pixel's photon noise
+    #: follows the ZWFS reference intensity; read noise stays uniform). Measured with the
+    #: per-pixel Monte-Carlo (tests/test_wfs_noise_montecarlo.py), photon-limited: 0.55x
+    #: the flat variance without apodizer, 1.1-1.4x with the default apodizer.
+    pixel_noise: str = "flat"
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,9 @@ class WFSNoiseModel:
     kind : str  "ideal" or "zernike"
     telescope, wfs : the photometry (collecting diameter, throughput to the WFS, band,
         read noise) that turns a guide-star magnitude into photons per pixel.
+    photon_propagation_rad2 : (n_modes,) or None  photon-noise propagation when the pixels'
+        photon noise follows the sensor's reference intensity
+        (``wfs.pixel_noise = "reference_intensity"``); None: the paper's uniform pixel noise.
     """
 
     propagation_rad2: np.ndarray
@@ -50,6 +53,7 @@ class WFSNoiseModel:
     kind: str
     telescope: TelescopeParams = TelescopeParams()
     wfs: WFSParams = WFSParams()
+    photon_propagation_rad2: np.ndarray | None = None
 
     @property
     def n_modes(self) -> int:
@@ -61,15 +65,18 @@ class WFSNoiseModel:
         to the per-frame variance), WFS exposure ``T = 1 / rate_hz``."""
         check_positive("rate_hz", rate_hz)
         return _wfs.modal_noise_psd(magnitudes, 1.0 / rate_hz, self.propagation_rad2,
-                                    self.n_pupil_pixels, self.telescope, self.wfs)
+                                    self.n_pupil_pixels, self.telescope, self.wfs,
+                                    self.photon_propagation_rad2)
 
     def truncate(self, n_modes: int) -> "WFSNoiseModel":
         """The same sensor for its first ``n_modes`` modes (the propagation of a
         least-squares reconstructor on fewer modes differs; use only where the modes
         were reconstructed together, e.g. the ideal sensor)."""
         n = check_integer("n_modes", n_modes, 1, self.n_modes)
+        ph = self.photon_propagation_rad2
         return replace(self, propagation_rad2=np.asarray(self.propagation_rad2)[:n],
-                       ratio_to_ideal=np.asarray(self.ratio_to_ideal)[:n])
+                       ratio_to_ideal=np.asarray(self.ratio_to_ideal)[:n],
+                       photon_propagation_rad2=None if ph is None else np.asarray(ph)[:n])
 
 
 def ideal_wfs(n_modes: int, n_pix: int = 64, wfs: WFSParams = WFSParams(),
@@ -85,13 +92,19 @@ def zernike_wfs(modes, mask, transmission, n_pix: int = 64, apodizer=None,
                 telescope: TelescopeParams = TelescopeParams()) -> WFSNoiseModel:
     """Linear Zernike WFS of :func:`yieldao.ao.wfs.zernike_interaction_matrix` (dot of
     ``wfs.zernike_dot_diameter_lod``, phase ``wfs.zernike_phase_shift_rad``); with
-    ``apodizer`` the sensor sees the apodized beam (the paper's Fig. 17 set-up)."""
-    g, neff = _wfs.zernike_interaction_matrix(
+    ``apodizer`` the sensor sees the apodized beam (the paper's Fig. 17 set-up).
+    ``wfs.pixel_noise`` chooses the paper's uniform pixel noise ("flat") or photon noise
+    following the reference intensity (:func:`yieldao.ao.wfs.photon_noise_propagation`)."""
+    check_choice("wfs.pixel_noise", wfs.pixel_noise, ("flat", "reference_intensity"))
+    g, neff, ref = _wfs.zernike_interaction_matrix(
         modes, mask, transmission, n_pix, apodizer=apodizer,
-        dot_diameter_lod=wfs.zernike_dot_diameter_lod, phase_shift_rad=wfs.zernike_phase_shift_rad)
+        dot_diameter_lod=wfs.zernike_dot_diameter_lod,
+        phase_shift_rad=wfs.zernike_phase_shift_rad, return_reference=True)
+    photon = (_wfs.photon_noise_propagation(g, ref) if wfs.pixel_noise == "reference_intensity"
+              else None)
     return WFSNoiseModel(_wfs.noise_propagation(g), neff,
                          _wfs.noise_ratio_to_ideal(g, neff, wfs.beta), int(n_pix), "zernike",
-                         telescope, wfs)
+                         telescope, wfs, photon)
 
 
 def parse_magnitudes(text: str) -> np.ndarray:

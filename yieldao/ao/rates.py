@@ -39,8 +39,10 @@ NOISE_MODELS = {
 
 
 def _scaled(noise_model: WFSNoiseModel, factor: float) -> WFSNoiseModel:
+    ph = noise_model.photon_propagation_rad2
     return dataclasses.replace(noise_model,
-                               propagation_rad2=noise_model.propagation_rad2 * factor)
+                               propagation_rad2=noise_model.propagation_rad2 * factor,
+                               photon_propagation_rad2=None if ph is None else ph * factor)
 
 
 def rate_crossover(psd, magnitudes, noise_model: WFSNoiseModel, rates_hz=(100.0, 1000.0),

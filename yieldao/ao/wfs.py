@@ -31,6 +31,7 @@ __all__ = [
     "photon_rate_ph_s", "pupil_pixel_count", "pixel_flux_ph_s", "pixel_snr",
     "pixel_noise_psd", "ideal_noise_propagation", "noise_propagation", "modal_noise_psd",
     "zonal_pixel_sensitivity_m", "zernike_interaction_matrix", "bin_to_detector",
+    "photon_noise_propagation",
     "noise_ratio_to_ideal",
 ]
 
@@ -107,8 +108,14 @@ def noise_propagation(interaction_matrix) -> np.ndarray:
 
 
 def modal_noise_psd(magnitudes, period_s, propagation_rad2, n_pupil_pixels: float,
-                    telescope=TelescopeParams(), wfs=WFSParams()) -> np.ndarray:
+                    telescope=TelescopeParams(), wfs=WFSParams(),
+                    photon_propagation_rad2=None) -> np.ndarray:
     """One-sided white noise PSD of each mode [m^2/Hz] (eq. 37 (``Mode_PSD_noise``)).
+
+    ``N_i = 2 T [P_i^ph / (F T) + P_i sigma_RON^2 / (F T)^2]`` with ``P`` the propagation
+    and ``P^ph`` the photon-noise propagation (default ``P``: the paper's uniform pixel
+    noise, ``N_i = P_i 2 T (S/N)^-2``; :func:`photon_noise_propagation` for the pixels'
+    actual reference intensity).
 
     Parameters
     ----------
@@ -131,7 +138,16 @@ def modal_noise_psd(magnitudes, period_s, propagation_rad2, n_pupil_pixels: floa
     flux = pixel_flux_ph_s(mags, n_pupil_pixels, telescope, wfs)
     snr = pixel_snr(flux, period_s, wfs.read_noise_e)
     rad_to_m = wfs.central_wavelength_m / (2.0 * np.pi)
-    return pixel_noise_psd(snr, period_s)[:, None] * prop[None, :] * rad_to_m ** 2
+    if photon_propagation_rad2 is None:
+        return pixel_noise_psd(snr, period_s)[:, None] * prop[None, :] * rad_to_m ** 2
+    ph = check_in_range("photon_propagation_rad2",
+                        np.asarray(photon_propagation_rad2, dtype=float), 0.0, None)
+    if ph.shape != prop.shape:
+        raise InputError(f"photon_propagation_rad2 {ph.shape} must match propagation_rad2 "
+                         f"{prop.shape}")
+    ft = (flux * period_s)[:, None]
+    return (2.0 * period_s * (ph[None] / ft + prop[None] * wfs.read_noise_e ** 2 / ft ** 2)
+            * rad_to_m ** 2)
 
 
 def zonal_pixel_sensitivity_m(magnitude, n_pix: int, exposure_s, telescope=TelescopeParams(),
@@ -161,7 +177,8 @@ def bin_to_detector(images, n_pix: int) -> np.ndarray:
 
 def zernike_interaction_matrix(modes, mask, transmission, n_pix: int, apodizer=None,
                                dot_diameter_lod: float = 1.06,
-                               phase_shift_rad: float = np.pi / 2, n_focal: int = 64):
+                               phase_shift_rad: float = np.pi / 2, n_focal: int = 64,
+                               return_reference: bool = False):
     """Linear Zernike-WFS interaction matrix of spatial modes (eqs. 33 (``WFS1``) to
     36 (``Covariance_matrix``)).
 
@@ -197,6 +214,10 @@ def zernike_interaction_matrix(modes, mask, transmission, n_pix: int, apodizer=N
         ``n_lit x sum(T^2) / sum(A^2)``: the flux per lit pixel of the beam is
         ``photon_rate_ph_s / n_effective_pixels`` (pass it as ``n_pupil_pixels`` to
         :func:`modal_noise_psd`). Without apodizer it is the number of lit pixels.
+    reference_intensity : (n_lit,)  only with ``return_reference``
+        ZWFS reference (phi = 0) intensity of each lit pixel in the same units (mean flux
+        per lit pixel = 1 for a flat beam): the weights of
+        :func:`photon_noise_propagation`.
 
     Notes
     -----
@@ -240,7 +261,23 @@ def zernike_interaction_matrix(modes, mask, transmission, n_pix: int, apodizer=N
     ref_flux = beam[lit].mean()
     g = bin_to_detector(di, n_pix)[:, lit].T / ref_flux
     n_eff = lit.sum() * clear.sum() / beam.sum()
+    if return_reference:
+        return g, float(n_eff), bin_to_detector(np.abs(e0) ** 2, n_pix)[lit] / ref_flux
     return g, float(n_eff)
+
+
+def photon_noise_propagation(interaction_matrix, pixel_intensity) -> np.ndarray:
+    """``diag(R diag(w) R^T)``, ``R = (G^T G)^-1 G^T``: the modal photon-noise propagation of
+    the least-squares reconstructor when pixel ``p`` receives ``w_p`` times the mean flux
+    (eq. 36 (``Covariance_matrix``) with unequal pixel variances; ``w = 1`` gives
+    :func:`noise_propagation`)."""
+    g = check_finite("interaction_matrix", np.asarray(interaction_matrix, dtype=float))
+    w = check_in_range("pixel_intensity", np.asarray(pixel_intensity, dtype=float), 0.0, None)
+    if w.shape != (g.shape[0],):
+        raise InputError(f"pixel_intensity must have shape ({g.shape[0]},), got {w.shape}")
+    noise_propagation(g)            # the same singularity check
+    r = np.linalg.solve(g.T @ g, g.T)
+    return np.einsum("ip,p,ip->i", r, w, r)
 
 
 def noise_ratio_to_ideal(interaction_matrix, n_effective_pixels: float, beta: float = 1.0):
