@@ -16,13 +16,14 @@ characterisation time), ``dropped_stars.csv`` (catalogue rows rejected, with rea
 from __future__ import annotations
 
 import dataclasses
+import sys
 import warnings
 from pathlib import Path
 
 from .._io import atomic_path
 from ..contrast.fits_io import from_fits
 from .catalog import load_catalog
-from ..cli import choice_list, float_list, positive_int
+from ..cli import add_progress_argument, choice_list, float_list, positive_int
 from .plots import EmptyFigureWarning, plot_relative_yield, plot_targets
 from .scenarios import SCENARIOS, allocation_table, prepare, run_scenarios, summary_table
 
@@ -32,6 +33,7 @@ HELP = ("AYO-style EEC yield: completeness with a noise floor proportional to th
 
 
 def add_arguments(parser) -> None:
+    add_progress_argument(parser)
     parser.add_argument("--contrast", required=True, metavar="MAPFILE",
                         help="ContrastMap FITS file (yieldao.contrast.fits_io) with AO")
     parser.add_argument("--contrast-no-ao", metavar="MAPFILE",
@@ -68,7 +70,9 @@ def run(args, config) -> int:
     no_ao = from_fits(args.contrast_no_ao) if args.contrast_no_ao else None
     catalog = load_catalog(args.catalog)
     setup = prepare(cmap, catalog=catalog, no_ao_map=no_ao, params=p, floor_fractions=floors)
-    results = run_scenarios(setup, floors, scenarios, progress=print)
+    # progress lines go to stderr: stdout holds only the summary table
+    tick = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr))
+    results = run_scenarios(setup, floors, scenarios, progress=tick)
     out = Path(args.out)
     summary = summary_table(results)
     allocs = allocation_table(results, setup.catalog)
