@@ -245,11 +245,12 @@ def contrast_scenarios(mags, s: DemoSettings):
     return base, fig12, fig13
 
 
-def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str):
+def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
+                   progress: bool = True):
     base, fig12, fig13 = contrast_scenarios(mags, s)
     everything = list(dict.fromkeys(base + fig12 + fig13))
     tasks = [SweepTask(sc, cfg, cache) for sc in everything]
-    done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios",
+    done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios", progress=progress,
                      scheduler=s.scheduler, n_workers=s.n_workers, desc="contrast scenarios")
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
     cdir = out / "contrast"
@@ -468,7 +469,8 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         numbers.update(ao_stage(out, config, settings, products, mags, cache))
         numbers.update(rate_study(config, settings, products, mags, cache))
         stages.done("ao")
-        maps, by, comparison, more = contrast_stage(out, config, settings, mags, cache)
+        maps, by, comparison, more = contrast_stage(out, config, settings, mags, cache,
+                                                    progress)
         numbers.update(more)
         stages.done("contrast")
         _, more, ycomp = yield_stage(out, config, settings, by, cache)
