@@ -30,11 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
 from . import __version__
 from ._io import file_sha256
 from .config import config_to_toml
 from .defaults import Config
+from .errors import InputError
 
 __all__ = ["CONFIG_EXTNAME", "config_hdu", "config_text", "file_provenance", "fits_date",
            "read_fits_config", "stamp_header"]

@@ -20,7 +20,7 @@ __all__ = ["quiet_highs"]
 def quiet_highs() -> bool:
     """Absorb HiGHS's one-time banner (idempotent; False when highspy is missing)."""
     try:
-        import highspy   # optional at import time: cvxpy may solve with Clarabel only
+        import highspy  # optional at import time: cvxpy may solve with Clarabel only
     except ImportError:
         return False
     sys.stdout.flush()

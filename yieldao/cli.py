@@ -20,10 +20,10 @@ import sys
 from tqdm.auto import tqdm
 
 from . import __version__
+from ._io import check_output_dir
 from .ao.model import parse_magnitudes
 from .config import config_to_toml, load_config
 from .errors import InputError
-from ._io import check_output_dir
 
 #: Stage command modules in data-flow order.
 STAGE_MODULES = (

@@ -13,8 +13,8 @@ import dataclasses
 import functools
 import inspect
 import io
-import tokenize
 import sys
+import tokenize
 from pathlib import Path
 
 if sys.version_info >= (3, 11):

@@ -50,7 +50,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError, check_integer, check_positive
-from .optimize import _trapezoid_weights as _weights, evaluation_grid
+from .optimize import _trapezoid_weights as _weights
+from .optimize import evaluation_grid
 from .stability import is_stable
 
 __all__ = ["folded_spectrum", "intra_frame_variance", "prediction_error",

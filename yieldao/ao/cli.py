@@ -5,20 +5,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..defaults import CONTROLLED_MODES
+from .._io import atomic_path
+from ..cli import (Steps, add_progress_argument, add_wfs_argument, float_list, int_list,
+                   magnitude_list, positive_int)
 from ..coronagraph.apodizer import load_apodizer
+from ..defaults import CONTROLLED_MODES
 from ..errors import InputError
-from .model import modal_residuals
+from ..pipeline.sensors import WFS_KINDS, wfs_for
+from ..wavefront import get_series, modal_psd, pca_decompose, read_modes_fits, read_psd_csv
+from .model import modal_residuals, residual_psd
 from .plots import (plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions,
                     plot_zonal_sensitivity)
 from .products import best_per_magnitude, write_residuals_csv
-from ..wavefront import read_modes_fits, read_psd_csv
-from ..wavefront import get_series, modal_psd, pca_decompose
-from ..pipeline.sensors import WFS_KINDS, wfs_for
-from .._io import atomic_path
-from .model import residual_psd
-from ..cli import (Steps, add_progress_argument, add_wfs_argument, float_list, int_list,
-                   magnitude_list, positive_int)
 
 COMMAND = "ao"
 HELP = ("AO stage: per-mode integrator or predictive controller optimised against the "

@@ -37,9 +37,9 @@ from scipy.ndimage import median_filter
 from scipy.signal import ss2tf
 
 from ..defaults import LoopParams
+from ..errors import InputError
 from .optimize import (EvaluationGrid, FittedController, _acceptable, _check_noise,
                        transfer_integrals)
-from ..errors import InputError
 
 __all__ = ["fit_disturbance_model", "kalman_controller", "optimize_lqg"]
 

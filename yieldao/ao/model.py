@@ -12,8 +12,7 @@ from ..wavefront.products import ModalPSD
 from . import wfs as _wfs
 from .bound import minimum_variance_bound
 from .lqg import optimize_lqg
-from .optimize import (evaluation_grid, optimize_integrator, optimize_predictive,
-                       residual_variance)
+from .optimize import evaluation_grid, optimize_integrator, optimize_predictive, residual_variance
 from .products import ModalResiduals, best_per_magnitude
 from .stability import check_controller, require_stable
 from .transfer import loop_transfer_functions

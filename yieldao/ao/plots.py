@@ -5,8 +5,8 @@ import numpy as np
 
 from .._plotting import pyplot, save_figure
 from ..defaults import PM, LoopParams, TelescopeParams, WFSParams
-from .transfer import integrator_coefficients, loop_transfer_functions
 from .model import residual_psd
+from .transfer import integrator_coefficients, loop_transfer_functions
 from .wfs import zonal_pixel_sensitivity_m
 
 __all__ = ["plot_transfer_functions", "plot_residuals_vs_magnitude", "plot_psd_before_after",

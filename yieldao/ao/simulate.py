@@ -44,8 +44,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError, check_finite, check_integer, check_positive
 from ..defaults import LoopParams
+from ..errors import InputError, check_finite, check_integer, check_positive
 from .bound import sampled_data_residual
 from .optimize import evaluation_grid
 

@@ -66,12 +66,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
+from .._fitsmeta import config_hdu, config_text, fits_date, stamp_header
 from .._fourier import centered_coords, fourier_matrix
 from .._io import atomic_path, atomic_write_bytes
 from ..defaults import LUVOIR_A_DIAMETER_M, LUVOIR_A_INSCRIBED_M
 from ..errors import InputError, check_finite
-from .. import __version__
-from .._fitsmeta import config_hdu, config_text, fits_date, stamp_header
 
 __all__ = ["DEFAULT_STELLAR_DIAMETERS_LOD", "PROVENANCE_FILE", "disk_quadrature", "offaxis_psfs",
            "stellar_intensity_cube", "write_yield_input_package", "yip_model"]

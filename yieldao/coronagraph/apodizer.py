@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_path
-from ..errors import InputError, check_finite, check_integer
 from .._fitsmeta import config_hdu, stamp_header
+from .._io import atomic_path
 from ..defaults import CoronagraphParams
+from ..errors import InputError, check_finite, check_integer
 
 __all__ = ["APODIZER_10PCT", "APODIZER_20PCT", "DEFAULT_APODIZER", "SHIPPED_APODIZERS",
            "default_apodizer", "default_apodizer_record", "load_apodizer", "resample_area",

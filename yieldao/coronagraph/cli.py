@@ -13,19 +13,19 @@ from pathlib import Path
 
 import numpy as np
 
+from .._fitsmeta import file_provenance
 from .._io import atomic_path, atomic_write_bytes
+from ..cli import Steps, add_progress_argument, positive_int
+from ..defaults import table1_rows
 from ..errors import InputError
 from ..wavefront.io import read_spatial_modes_fits
-from ..wavefront.pupil import make_luvoir_a_pupil
 from ..wavefront.pca import pca_decompose
+from ..wavefront.pupil import make_luvoir_a_pupil
 from ..wavefront.synthetic import generate_series
 from .apodizer import default_apodizer, default_apodizer_record, load_apodizer, write_apodizer
 from .apodizer_design import design_apodizer
 from .plots import plot_sensitivity
 from .sensitivity import compute_sensitivity
-from .._fitsmeta import file_provenance
-from ..defaults import table1_rows
-from ..cli import Steps, add_progress_argument, positive_int
 
 COMMAND = "coronagraph"
 HELP = ("compact APLC model: unaberrated field E0 and per-PCA-mode field change dE_i in the "

@@ -31,12 +31,11 @@ import numpy as np
 
 from .._io import atomic_write_bytes
 from ..defaults import CoronagraphParams
+from ..wavefront.pupil import make_luvoir_a_pupil
 from .aplc import band_wavelengths_m, dark_hole_mask, make_aplc
-from .apodizer import APODIZER_10PCT, APODIZER_20PCT, write_apodizer
+from .apodizer import APODIZER_10PCT, APODIZER_20PCT, load_apodizer, write_apodizer
 from .apodizer_design import design_apodizer
 from .throughput import core_throughput
-from ..wavefront.pupil import make_luvoir_a_pupil
-from .apodizer import load_apodizer
 
 __all__ = ["RECIPES", "design_params", "luvoir_pupil_transmission", "measure"]
 

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .._fitsmeta import config_hdu, stamp_header
 from .._io import atomic_path
 from ..defaults import LUVOIR_A_DIAMETER_M, SERIES_NAMES, TABLE1
 from ..errors import InputError, check_choice, check_finite, check_shape
-from .._fitsmeta import config_hdu, stamp_header
 
 __all__ = ["ContrastSensitivity", "from_table1"]
 

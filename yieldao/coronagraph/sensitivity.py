@@ -17,8 +17,7 @@ from ..defaults import CoronagraphParams
 from ..errors import InputError, check_finite
 from .aplc import APLC, dark_hole_mask, make_aplc
 from .products import ContrastSensitivity
-from .throughput import (offaxis_photometry, pupil_collecting_area_m2,
-                         unocculted_peak_per_lod2)
+from .throughput import offaxis_photometry, pupil_collecting_area_m2, unocculted_peak_per_lod2
 
 __all__ = ["compute_sensitivity", "throughput_separations_lod"]
 

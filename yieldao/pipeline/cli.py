@@ -3,7 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..cli import add_progress_argument, positive_int as _positive_int
+from ..cli import add_progress_argument
+from ..cli import positive_int as _positive_int
 from .demo import DemoSettings, run_demo
 
 COMMAND = "demo"

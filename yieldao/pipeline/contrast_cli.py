@@ -7,17 +7,16 @@ from pathlib import Path
 import numpy as np
 
 from .._io import check_output_dir
+from ..cli import (add_progress_argument, add_wfs_argument, choice_list, float_list, int_list,
+                   magnitude_list, positive_int, str_list)
 from ..contrast.products import map_from_arrays
 from ..errors import InputError
 from .contrast_outputs import write_contrast_outputs
-from .scenario import (CONTROLLERS, SYNTHETIC_SERIES, ContrastScenario, SweepTask,
-                       design_grid, figure12_scenarios, figure13_scenarios,
-                       scenario_sweep_compute, series_file_hash,
-                       write_scenario_yip)
+from .scenario import (CONTROLLERS, SYNTHETIC_SERIES, ContrastScenario, SweepTask, design_grid,
+                       figure12_scenarios, figure13_scenarios, scenario_sweep_compute,
+                       series_file_hash, write_scenario_yip)
 from .sensors import WFS_KINDS
 from .sweep import check_scheduler_reachable, run_sweep
-from ..cli import (add_progress_argument, add_wfs_argument, choice_list, float_list, int_list,
-                   magnitude_list, positive_int, str_list)
 
 COMMAND = "contrast"
 HELP = ("contrast stage: long-exposure raw contrast I = |E0|^2 + sum var_i |dE_i|^2 with the "

@@ -7,8 +7,8 @@ from astropy.table import Table
 
 from .._io import atomic_path
 from ..contrast.fits_io import to_fits
-from .scenario import scenario_provenance
 from ..contrast.plots import plot_contrast_vs_magnitude, plot_npix_sweep, plot_residual_sigma
+from .scenario import scenario_provenance
 
 __all__ = ["write_profiles_csv", "write_contrast_outputs"]
 

@@ -40,8 +40,8 @@ from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary
 from .contrast_outputs import write_contrast_outputs
 from .report import write_report
 from .residuals import cached_residuals
-from .scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask,
-                       figure12_scenarios, figure13_scenarios, scenario_sweep_compute)
+from .scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask, figure12_scenarios,
+                       figure13_scenarios, scenario_sweep_compute)
 from .sensors import wfs_for
 from .sweep import run_sweep
 from .validate import DEMO_VALIDATION, ValidationSettings, demo_validation

@@ -3,12 +3,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .._io import atomic_path
-from . import (get_series, modal_psd, modes_table, pca_decompose, write_modes_fits,
-               write_psd_csv)
-from .plots import plot_modes, plot_psds
-from ..cli import Steps, add_progress_argument, positive_int
 from .._fitsmeta import file_provenance
+from .._io import atomic_path
+from ..cli import Steps, add_progress_argument, positive_int
+from . import get_series, modal_psd, modes_table, pca_decompose, write_modes_fits, write_psd_csv
+from .plots import plot_modes, plot_psds
 from .series import write_opd_fits
 
 COMMAND = "modes"

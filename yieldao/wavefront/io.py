@@ -15,11 +15,11 @@ import numpy as np
 import pandas as pd
 from astropy.io import fits
 
+from .. import __version__
+from .._fitsmeta import config_hdu, stamp_header
 from .._io import atomic_path
 from ..errors import InputError
 from .products import ModalBasis, ModalPSD
-from .. import __version__
-from .._fitsmeta import config_hdu, stamp_header
 
 __all__ = ["write_modes_fits", "read_modes_fits", "read_spatial_modes_fits", "write_psd_csv",
            "read_psd_csv"]

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, check_choice, check_in_range, check_integer, check_positive
-from .._io import atomic_path
-from .products import OPDSeries
 from .. import __version__
 from .._fitsmeta import config_hdu, stamp_header
+from .._io import atomic_path
+from ..errors import InputError, check_choice, check_in_range, check_integer, check_positive
+from .products import OPDSeries
 
 __all__ = ["load_opd_series", "write_opd_fits", "highpass_opd", "highpass_response"]
 

@@ -21,9 +21,9 @@ import warnings
 from pathlib import Path
 
 from .._io import atomic_path
+from ..cli import add_progress_argument, choice_list, float_list, positive_int
 from ..contrast.fits_io import from_fits
 from .catalog import load_catalog
-from ..cli import add_progress_argument, choice_list, float_list, positive_int
 from .plots import EmptyFigureWarning, plot_relative_yield, plot_targets
 from .scenarios import SCENARIOS, allocation_table, prepare, run_scenarios, summary_table
 

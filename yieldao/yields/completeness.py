@@ -21,9 +21,8 @@ from ..contrast.products import ContrastMap
 from ..defaults import ARCSEC_PER_RAD, YieldParams
 from ..errors import InputError, check_in_range
 from .catalog import StarCatalog
-from .photometry import (Band, characterisation_band, count_rates, detection_band,
-                         exozodi_factor, exposure_time_s, photon_color_factor,
-                         star_photon_flux, validate_params)
+from .photometry import (Band, characterisation_band, count_rates, detection_band, exozodi_factor,
+                         exposure_time_s, photon_color_factor, star_photon_flux, validate_params)
 from .population import EECPopulation, draw_eec_population
 
 __all__ = ["PlanetPhotometry", "ContrastProfiles", "CompletenessCurves", "planet_photometry",

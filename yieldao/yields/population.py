@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..defaults import (ARCSEC_PER_RAD, AU_M, EARTH_RADIUS_M, PARSEC_M, YieldParams)
+from ..defaults import ARCSEC_PER_RAD, AU_M, EARTH_RADIUS_M, PARSEC_M, YieldParams
 from ..errors import InputError, check_integer
 from .catalog import StarCatalog
 
