@@ -11,7 +11,8 @@ def shared_cache(tmp_path_factory):
 
 #: Reduced main job: 1600 frames (4 s) on the 128-pixel pupil, magnitudes -4..10 every 2,
 #: WFS sampling 64 px only for Fig. 12, 300 EECs per star, a time-domain check of 8000
-#: frames and 100 pupil frames (used by the end-to-end and the regression tests).
+#: frames and 100 pupil frames, the loop-rate study for the default noise model only
+#: (used by the end-to-end and the regression tests).
 def reduced_demo_inputs():
     from yieldao.config import apply_overrides
     from yieldao.defaults import Config
@@ -23,7 +24,8 @@ def reduced_demo_inputs():
                             npix_sweep=(64,), compare_series_yields=False,
                             validation=ValidationSettings(n_frames=8000, n_realisations=2,
                                                           n_pupil_frames=100,
-                                                          n_truncation_frames=100))
+                                                          n_truncation_frames=100),
+                            rate_study_models=("photon+RON",))
     return cfg, settings
 
 

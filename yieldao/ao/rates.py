@@ -26,6 +26,7 @@ import dataclasses
 import numpy as np
 
 from ..defaults import PM, LoopParams
+from ..errors import InputError
 from .model import WFSNoiseModel, modal_residuals
 
 __all__ = ["NOISE_MODELS", "rate_crossover"]
@@ -48,7 +49,7 @@ def _scaled(noise_model: WFSNoiseModel, factor: float) -> WFSNoiseModel:
 def rate_crossover(psd, magnitudes, noise_model: WFSNoiseModel, rates_hz=(100.0, 1000.0),
                    controller: str = "predictive", loop: LoopParams = LoopParams(),
                    n_uncontrolled_variance_m2: float = 0.0, seed: int = 0,
-                   residuals=None) -> dict:
+                   residuals=None, models=tuple(NOISE_MODELS)) -> dict:
     """Total residual at each rate and the crossover magnitude for each noise model.
 
     Parameters
@@ -63,6 +64,7 @@ def rate_crossover(psd, magnitudes, noise_model: WFSNoiseModel, rates_hz=(100.0,
         ``residuals(psd, magnitudes, rate_hz, controller, sensor, loop, seed)`` ->
         :class:`~yieldao.ao.products.ModalResiduals` (default
         :func:`yieldao.ao.model.modal_residuals`; the pipeline passes its cached one).
+    models : names of :data:`NOISE_MODELS` to evaluate (default all).
 
     Returns
     -------
@@ -75,8 +77,11 @@ def rate_crossover(psd, magnitudes, noise_model: WFSNoiseModel, rates_hz=(100.0,
             return modal_residuals(p, m, r, c, nm, lp, seed=sd)
     slow, fast = (float(r) for r in rates_hz)
     mags = np.asarray(magnitudes, float)
+    unknown = sorted(set(models) - set(NOISE_MODELS))
+    if unknown:
+        raise InputError(f"models {unknown} must be among {list(NOISE_MODELS)}")
     out = {}
-    for name in NOISE_MODELS:
+    for name in models:
         base = (dataclasses.replace(noise_model, wfs=dataclasses.replace(noise_model.wfs,
                                                                          read_noise_e=0.0))
                 if name == "photon" else noise_model)

@@ -63,6 +63,10 @@ class DemoSettings:
     compare_series_yields: bool = True
     #: Sizes of the time-domain check (None: ``validate.DEMO_VALIDATION``).
     validation: ValidationSettings | None = None
+    #: WFS noise models of the loop-rate study (:data:`yieldao.ao.rates.NOISE_MODELS`;
+    #: the package default "photon+RON" is the contrast stage's C predictive scenario and
+    #: costs nothing extra, each other one two predictive optimisations of C).
+    rate_study_models: tuple = tuple(NOISE_MODELS)
 
     @classmethod
     def full(cls) -> "DemoSettings":
@@ -222,10 +226,11 @@ def rate_study(cfg: Config, s: DemoSettings, products, mags, cache: str | None) 
     def residuals(p, m, rate, controller, sensor, loop, seed):
         return cached_residuals(p, m, rate, controller, sensor, loop, seed, cache)
     res = rate_crossover(psd.truncate(n), mags, nm, PAPER_RATES_HZ, "predictive", cfg.loop,
-                         float(psd.variance_m2()[n:].sum()), seed=s.seed, residuals=residuals)
+                         float(psd.variance_m2()[n:].sum()), seed=s.seed, residuals=residuals,
+                         models=s.rate_study_models)
     table = {}
     slow, fast = PAPER_RATES_HZ
-    for name in NOISE_MODELS:
+    for name in res:
         s_slow, s_fast = np.asarray(res[name]["sigma_pm"][slow]), np.asarray(
             res[name]["sigma_pm"][fast])
         table[name] = {"crossover_V": _faintest(mags, s_fast < s_slow),
