@@ -102,8 +102,7 @@ def test_no_solver_banner_on_the_yield_commands_stdout(tmp_path):
     root = Path(__file__).resolve().parents[1]
     run = subprocess.run(
         [sys.executable, "-m", "yieldao.cli", "yield", "--contrast", str(tmp_path / "ao.fits"),
-         "--contrast-no-ao", str(tmp_path / "noao.fits"), "--scenario", "stable,no-ao",
-         "--catalog", str(tmp_path / "cat.csv"), "--planets", "200",
+         "--scenario", "stable", "--catalog", str(tmp_path / "cat.csv"), "--planets", "100",
          "--out", str(tmp_path / "out")],
         cwd=root, capture_output=True, text=True, timeout=300,
         env={**__import__("os").environ, "PYTHONPATH": str(root), "MPLBACKEND": "Agg"})

@@ -74,10 +74,10 @@ def test_magnitude_outside_the_grid_is_an_error():
 def small_maps(shared_cache):
     cache = shared_cache
     out = {}
-    for series in ("A", "C"):
-        for ctrl in ("open", "integrator", "predictive"):
-            sc = ContrastScenario(series, ctrl, n_pix=16, magnitudes=MAGS)
-            out[series, ctrl] = compute_contrast(sc, SMALL, cache_dir=cache)
+    # series C with every controller; A's open loop only (the tests use no other A map)
+    for series, ctrl in [("C", c) for c in ("open", "integrator", "predictive")] + [("A", "open")]:
+        sc = ContrastScenario(series, ctrl, n_pix=16, magnitudes=MAGS)
+        out[series, ctrl] = compute_contrast(sc, SMALL, cache_dir=cache)
     return out
 
 
