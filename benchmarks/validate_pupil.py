@@ -1,5 +1,5 @@
 """Benchmark of the pupil-plane check (issue 12): >= 2000 OPD frames at 128 px propagated
-through the compact APLC over the band (5 wavelengths), batched MFTs.
+through the compact APLC over the configured band (9 wavelengths by default), batched MFTs.
 
     OMP_NUM_THREADS=2 PYTHONPATH=. python benchmarks/validate_pupil.py [n_frames]
 """
