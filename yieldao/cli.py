@@ -134,6 +134,18 @@ def add_progress_argument(p) -> None:
                    help="no progress bars (they go to stderr)")
 
 
+def add_loop_arguments(p, rates_dest: str = "rates") -> None:
+    """``--rate/--rates`` and ``--npix`` (comma lists, best per magnitude), the same in
+    every command that optimises a loop; ``rates_dest`` names the parsed attribute."""
+    p.add_argument("--rates", "--rate", dest=rates_dest, default=None, type=float_list,
+                   metavar="HZ[,HZ...]",
+                   help="comma list of loop rates [Hz], e.g. 100,1000; several: best per "
+                        "magnitude (default config loop.rates_hz = 100,1000)")
+    p.add_argument("--npix", default=None, type=int_list, metavar="N[,N...]",
+                   help="comma list of WFS pixels across the pupil, e.g. 32,64; several: "
+                        "best per magnitude (default config wfs.pixels_across_pupil = 64)")
+
+
 def add_wfs_argument(p, kinds) -> None:
     """``--wfs``: the same choices (``kinds``: :data:`yieldao.pipeline.sensors.WFS_KINDS`),
     default and help in every command that builds a sensor (default None = the

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import atomic_path
-from ..cli import (Steps, add_progress_argument, add_wfs_argument, float_list, int_list,
+from ..cli import (Steps, add_loop_arguments, add_progress_argument, add_wfs_argument,
                    magnitude_list, positive_int)
 from ..coronagraph.apodizer import load_apodizer
 from ..defaults import CONTROLLED_MODES
@@ -42,13 +42,7 @@ def add_arguments(p):
                    default="integrator",
                    help="lqg: Kalman controller fitted to each PSD; bound: minimum variance of "
                         "any linear controller, exact sampled-data model (both beyond the paper)")
-    p.add_argument("--rate", "--rates", dest="rate", type=float_list, default=None,
-                   metavar="HZ[,HZ...]",
-                   help="comma list of loop rates [Hz], e.g. 100,1000; several: best per "
-                        "magnitude (default config loop.rates_hz = 100,1000)")
-    p.add_argument("--npix", type=int_list, default=None, metavar="N[,N...]",
-                   help="comma list of WFS pixels across the pupil, e.g. 32,64; several: "
-                        "best per magnitude (default config wfs.pixels_across_pupil = 64)")
+    add_loop_arguments(p, "rate")
     add_wfs_argument(p, WFS_KINDS)
     p.add_argument("--apodizer", default=None, metavar="APOD.fits",
                    help="(N, N) apodizer amplitude in the WFS beam (.npy or .fits, same "

@@ -14,7 +14,7 @@ the counts it computes belong to the coronagraph behind the map.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -155,6 +155,14 @@ class ContrastMap:
                 object.__setattr__(self, name, float(v))
         if np.any(np.asarray(self.raw_contrast) <= 0):
             raise InputError("raw_contrast must be > 0 everywhere (log interpolation)")
+
+    def with_magnitude_grid(self, magnitudes, raw_contrast, **changes) -> "ContrastMap":
+        """The same coronagraph and photometry on another magnitude grid: the fields with
+        one entry per magnitude (:attr:`PER_MAGNITUDE_FIELDS`) and the dark-hole means,
+        which belong to the old grid, are dropped unless given in ``changes``."""
+        dropped = {name: None for name in self.PER_MAGNITUDE_FIELDS + ("static_dark_hole_mean",)}
+        return replace(self, magnitudes=magnitudes, raw_contrast=raw_contrast,
+                       **{**dropped, **changes})
 
     def magnitude_index(self, magnitude: float) -> int:
         """Index of the grid magnitude nearest ``magnitude``."""

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import check_output_dir
-from ..cli import (add_progress_argument, add_wfs_argument, choice_list, float_list, int_list,
+from ..cli import (add_loop_arguments, add_progress_argument, add_wfs_argument, choice_list,
                    magnitude_list, positive_int, str_list)
 from ..contrast.products import map_from_arrays
 from ..errors import InputError
@@ -31,13 +31,7 @@ def add_arguments(p):
                    type=choice_list(CONTROLLERS, "integrator,predictive"),
                    help=f"comma list of {', '.join(CONTROLLERS)} (open = no AO; default "
                         "integrator,predictive)")
-    p.add_argument("--npix", default=None, type=int_list, metavar="N[,N...]",
-                   help="comma list of WFS pixels across the pupil, e.g. 32,64 (default "
-                        "config wfs.pixels_across_pupil = 64)")
-    p.add_argument("--rates", "--rate", dest="rates", default=None, type=float_list,
-                   metavar="HZ[,HZ...]",
-                   help="comma list of loop rates [Hz], e.g. 100,1000; best per magnitude "
-                        "(default config loop.rates_hz = 100,1000)")
+    add_loop_arguments(p, "rates")
     p.add_argument("--mags", default=None, type=magnitude_list,
                    help="guide-star V magnitudes 'start:stop:step' or a comma list "
                         "(default config loop: -4:11:0.5)")

@@ -89,9 +89,7 @@ def _prune(catalog, pop: EECPopulation, cmaps, floor_min, p) -> tuple:
     cm0 = cmaps[0]
     best = np.minimum.reduce([m.raw_contrast.min(axis=0) for m in cmaps]
                              + [cm0.static_contrast])
-    per_mag = {name: None for name in cm0.PER_MAGNITUDE_FIELDS + ("static_dark_hole_mean",)}
-    best_map = dataclasses.replace(cm0, raw_contrast=best[None, :], magnitudes=np.zeros(1),
-                                   static_contrast=best, **per_mag)
+    best_map = cm0.with_magnitude_grid(np.zeros(1), best[None, :], static_contrast=best)
     phot = planet_photometry(catalog, best_map, p, population=pop)
     prof = contrast_profiles(best_map, len(catalog), static=True, p=p)
     t_det, _ = planet_times_s(phot, prof, floor_min, max_detection_s=0.0)  # t_det only
