@@ -42,7 +42,7 @@ def main(argv=None):
             numbers = run_demo(out, cfg, settings, progress=False)
             wall = time.perf_counter() - t0
             stages = ", ".join(f"{k} {v:.1f} s" for k, v in numbers.stage_times_s.items())
-            print(f"{label}: {wall:.1f} s ({stages}; validation and report "
+            print(f"{label}: {wall:.1f} s ({stages}; report "
                   f"{wall - sum(numbers.stage_times_s.values()):.1f} s)")
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024

@@ -318,3 +318,48 @@ def test_wide_box_pole_zero_search_option_is_never_worse_and_acceptable():
                 {"predictive_pole_starts": -1}, {"predictive_pole_starts": 2.5}):
         with pytest.raises(InputError):
             optimize_predictive(grid, noise, dataclasses.replace(base, **bad))
+
+
+def test_shared_predictive_design_gives_the_same_controllers_bit_for_bit(tmp_path):
+    """One ladder design serves other sensors, samplings and magnitudes: the controllers
+    equal, bit for bit, those of calls that design for themselves (optimiser level, with a
+    short search; then the stage API and its on-disk cache); a design for another rate,
+    mode count or controller order is refused by name."""
+    from yieldao.ao.optimize import predictive_candidates
+    from yieldao.pipeline.residuals import cached_predictive_design
+    psd = analytic_psd()
+    loop = LoopParams()
+    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 100.0)
+    short = dict(n_random=128, n_iter=8, seed=3)
+    design = predictive_candidates(grid, loop, **short)
+    for n_pix, mags in ((64, MAGS), (16, MAGS[::-1][:3]), (128, np.array([2.0]))):
+        nm = ideal_wfs(4, n_pix)
+        noise = modal_noise_psd(mags, 0.01, nm.propagation_rad2, nm.n_pupil_pixels)
+        own = optimize_predictive(grid, noise, loop, **short)
+        shared = optimize_predictive(grid, noise, loop, candidates=design, **short)
+        np.testing.assert_array_equal(shared.residual_variance_m2, own.residual_variance_m2)
+        np.testing.assert_array_equal(shared.a, own.a)
+        np.testing.assert_array_equal(shared.b, own.b)
+    # stage API: the design of design_predictive, and its exact NPZ round trip
+    two = psd.truncate(1)
+    own = modal_residuals(two, MAGS, 1000.0, "predictive", ideal_wfs(1, 32), loop, seed=1)
+    full = cached_predictive_design(two, 1000.0, loop, 1, tmp_path)
+    again = cached_predictive_design(two, 1000.0, loop, 1, tmp_path)
+    assert len(list(tmp_path.glob("predictive-design-*.npz"))) == 1
+    assert isinstance(full, type(design)) and full.n_modes == 1
+    np.testing.assert_array_equal(again.theta, full.theta)
+    shared = modal_residuals(two, MAGS, 1000.0, "predictive", ideal_wfs(1, 32), loop, seed=1,
+                             candidates=again)
+    np.testing.assert_array_equal(shared.residual_variance_m2, own.residual_variance_m2)
+    with pytest.raises(InputError, match="designed at 1000 Hz"):
+        modal_residuals(two, MAGS, 100.0, "predictive", loop=loop, candidates=full)
+    with pytest.raises(InputError, match="need"):
+        modal_residuals(psd.truncate(2), MAGS, 1000.0, "predictive", loop=loop,
+                        candidates=full)
+    with pytest.raises(InputError, match="orders"):
+        modal_residuals(two, MAGS, 1000.0, "predictive", loop=LoopParams(predictive_p=3),
+                        candidates=full)
+    with pytest.raises(InputError, match="controller = 'integrator'"):
+        modal_residuals(two, MAGS, 1000.0, "integrator", loop=loop, candidates=full)
+    with pytest.raises(InputError, match="ladder=True"):
+        optimize_predictive(grid, noise, loop, ladder=False, candidates=design, **short)

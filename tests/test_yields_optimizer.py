@@ -88,19 +88,32 @@ def test_impossible_budgets_are_clear_errors_and_no_target_gives_zero():
     assert a.yield_eecs == 0.0 and a.n_targets == 0 and a.upper_bound_eecs == 0.0
 
 
-def test_clarabel_gives_the_same_bound_as_highs():
-    cc = smooth_curves(20, points=60, seed=2)
-    a = allocate(cc, YieldParams(), budget_s=30 * SECONDS_PER_DAY)
-    b = allocate(cc, YieldParams(), budget_s=30 * SECONDS_PER_DAY, solver="CLARABEL")
-    assert b.upper_bound_eecs == pytest.approx(a.upper_bound_eecs, rel=1e-5)
-    assert b.yield_eecs == pytest.approx(a.yield_eecs, rel=1e-3)
+def test_closed_form_lp_optimum_equals_highs_and_clarabel():
+    """The default closed-form optimum of the envelope LP against two LP solvers: same
+    bound, same shadow price, and (HiGHS's vertex solution) the same restored allocation."""
+    for seed, budget_days in ((2, 30), (5, 8), (11, 400)):
+        cc = smooth_curves(20, points=60, seed=seed)
+        a = allocate(cc, YieldParams(), budget_s=budget_days * SECONDS_PER_DAY)
+        assert a.solver == "exact"
+        h = allocate(cc, YieldParams(), budget_s=budget_days * SECONDS_PER_DAY, solver="HIGHS")
+        b = allocate(cc, YieldParams(), budget_s=budget_days * SECONDS_PER_DAY,
+                     solver="CLARABEL")
+        assert h.solver == "HIGHS" and b.solver == "CLARABEL"
+        assert a.upper_bound_eecs == pytest.approx(h.upper_bound_eecs, rel=1e-9)
+        assert b.upper_bound_eecs == pytest.approx(a.upper_bound_eecs, rel=1e-5)
+        assert a.marginal_eecs_per_s == pytest.approx(h.marginal_eecs_per_s, rel=1e-6, abs=1e-18)
+        np.testing.assert_array_equal(a.grid_index, h.grid_index)
+        assert a.yield_eecs == pytest.approx(h.yield_eecs, rel=1e-12)
+        assert b.yield_eecs == pytest.approx(a.yield_eecs, rel=1e-3)
+    with pytest.raises(InputError, match="solver"):
+        allocate(cc, YieldParams(), solver="GUROBI")
 
 
 def test_lp_bound_equals_fractional_knapsack_closed_form():
     # The envelope LP has one budget row: its optimum fills segments by decreasing slope.
     cc = smooth_curves(30, points=50, seed=7)
     budget = 25 * SECONDS_PER_DAY
-    a = allocate(cc, YieldParams(), budget_s=budget)
+    a = allocate(cc, YieldParams(), budget_s=budget, solver="HIGHS")
     dc, dv = [], []
     for s in range(cc.n_stars):
         v = concave_envelope(cc.cost_s[s], cc.expected_eecs[s])

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from yieldao import InputError
-from yieldao.pipeline.sweep import run_sweep
+from yieldao.pipeline.sweep import process_pool, run_sweep
 
 
 @dataclass(frozen=True)
@@ -41,11 +41,20 @@ SCENARIOS = [ToyScenario(s, r, k) for s in ("A", "BB") for r in (100.0, 1000.0)
 
 
 def test_serial_and_process_pool_give_identical_numbers(tmp_path):
+    """Serial, an own pool, and a caller's open pool (the demo shares one between its
+    stages; the sweep must leave it open for the caller's other jobs)."""
     serial = run_sweep(SCENARIOS, toy_compute, tmp_path / "s", progress=False)
     procs = run_sweep(SCENARIOS, toy_compute, tmp_path / "p", scheduler="processes",
                       n_workers=2, progress=False)
+    with process_pool(2) as pool:
+        other = pool.submit(toy_compute, ToyScenario("Z", 5.0, 9))
+        shared = run_sweep(SCENARIOS, toy_compute, tmp_path / "x", scheduler=pool,
+                           progress=False)
+        after = pool.submit(toy_compute, ToyScenario("Z", 5.0, 9))   # still open
+        assert other.result()["x"].tobytes() == after.result()["x"].tobytes()
     for sc in SCENARIOS:
         assert serial[sc]["x"].tobytes() == procs[sc]["x"].tobytes()
+        assert serial[sc]["x"].tobytes() == shared[sc]["x"].tobytes()
 
 
 def test_dask_local_cluster_gives_the_serial_numbers(tmp_path):

@@ -24,19 +24,22 @@ Choices where the paper is silent (each a parameter; defaults in ``defaults.Loop
 * PSD above the data Nyquist for faster loops: none, as the paper's data
   (``psd_extrapolation="zero"``; ``"powerlaw"`` continuation of the top octave available);
 * predictive controllers designed on a fixed noise ladder (monotone in magnitude and in
-  sensor quality, :func:`~yieldao.ao.optimize.optimize_predictive`);
+  sensor quality, :func:`~yieldao.ao.optimize.optimize_predictive`); the design
+  (:func:`~yieldao.ao.model.design_predictive`, a :class:`PredictiveCandidates`) does not
+  depend on the sensor or the magnitudes and can be shared between calls;
 * :mod:`~yieldao.ao.bound`: minimum variance of any linear controller (exact sampled-data
   model), ``controller="bound"``; :mod:`~yieldao.ao.rates`: loop-rate crossover per WFS
   noise model (both beyond the paper);
 * optimiser frequency grid merged into 1 % logarithmic bins above ``df / 0.01``;
 * Zernike-WFS noise uniform over the lit pixels at the mean flux of the (apodized) beam.
 """
-from .model import (WFSNoiseModel, best_rate_residuals, controller_residuals, ideal_wfs,
-                    modal_residuals, parse_magnitudes, residual_psd, zernike_wfs)
+from .model import (WFSNoiseModel, best_rate_residuals, controller_residuals, design_predictive,
+                    ideal_wfs, modal_residuals, parse_magnitudes, residual_psd, zernike_wfs)
+from .optimize import PredictiveCandidates
 from .bound import minimum_variance_bound, sampled_data_residual
 from .products import ModalResiduals, best_per_magnitude, read_residuals_csv, write_residuals_csv
 
-__all__ = ["ModalResiduals", "WFSNoiseModel", "best_per_magnitude", "best_rate_residuals",
-           "controller_residuals", "ideal_wfs", "modal_residuals", "parse_magnitudes",
+__all__ = ["ModalResiduals", "WFSNoiseModel", "PredictiveCandidates", "best_per_magnitude",
+           "best_rate_residuals", "controller_residuals", "design_predictive", "ideal_wfs", "modal_residuals", "parse_magnitudes",
            "read_residuals_csv", "residual_psd", "write_residuals_csv", "zernike_wfs",
            "minimum_variance_bound", "sampled_data_residual"]

@@ -12,13 +12,15 @@ from ..wavefront.products import ModalPSD
 from . import wfs as _wfs
 from .bound import minimum_variance_bound
 from .lqg import optimize_lqg
-from .optimize import evaluation_grid, optimize_integrator, optimize_predictive, residual_variance
+from .optimize import (PredictiveCandidates, evaluation_grid, optimize_integrator,
+                       optimize_predictive, predictive_candidates, residual_variance)
 from .products import ModalResiduals, best_per_magnitude
 from .stability import check_controller, require_stable
 from .transfer import loop_transfer_functions
 
 __all__ = ["WFSNoiseModel", "ideal_wfs", "zernike_wfs", "modal_residuals", "controller_residuals",
-           "best_rate_residuals", "residual_psd", "CONTROLLERS", "parse_magnitudes"]
+           "best_rate_residuals", "residual_psd", "design_predictive", "CONTROLLERS",
+           "parse_magnitudes"]
 
 CONTROLLERS = ("integrator", "predictive", "lqg", "bound")
 
@@ -157,7 +159,8 @@ class _NanReport:
 def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str = "integrator",
                     noise_model: WFSNoiseModel | None = None, loop: LoopParams = LoopParams(),
                     telescope: TelescopeParams | None = None, wfs: WFSParams | None = None,
-                    seed: int = 0) -> ModalResiduals:
+                    seed: int = 0,
+                    candidates: PredictiveCandidates | None = None) -> ModalResiduals:
     """Optimised controller and residual variance of every mode at every magnitude.
 
     Parameters
@@ -182,6 +185,10 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
         Photometry overriding the sensor's own when given (None: the sensor's).
     seed : int
         Seed of the predictive optimiser's global sample.
+    candidates : PredictiveCandidates or None
+        ``controller="predictive"`` only: the ladder design of :func:`design_predictive`
+        for this PSD, rate, loop and seed, computed once and shared by calls with other
+        sensors or magnitudes (same result bit for bit; None: designed here).
     """
     if not isinstance(psd, ModalPSD):
         raise InputError(f"psd must be a yieldao.wavefront.products.ModalPSD, got {type(psd)}")
@@ -190,10 +197,11 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
     mags = check_finite("magnitudes", np.atleast_1d(np.asarray(magnitudes, dtype=float)))
     if mags.ndim != 1:
         raise InputError(f"magnitudes must be 1-D, got shape {mags.shape}")
+    if candidates is not None and controller != "predictive":
+        raise InputError(f"candidates are predictive designs; controller = {controller!r}")
     noise_model = _sensor(noise_model, psd.n_modes, telescope, wfs)
     T = 1.0 / rate_hz
-    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, loop.psd_extrapolation,
-                           relative_resolution=loop.frequency_resolution)
+    grid = _grid(psd, rate_hz, loop)
     noise = noise_model.noise_psd_m2_per_hz(mags, rate_hz)
     if controller == "bound":
         bd = minimum_variance_bound(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, noise,
@@ -206,7 +214,8 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
                         var=bd.variance_m2, rep=rep)
     fit = optimize_integrator(grid, noise, loop)
     if controller == "predictive":
-        fit = optimize_predictive(grid, noise, loop, integrator_gain=fit.gain, seed=seed)
+        fit = optimize_predictive(grid, noise, loop, integrator_gain=fit.gain, seed=seed,
+                                  candidates=candidates)
     elif controller == "lqg":
         fit = optimize_lqg(grid, noise, psd.freq_hz, psd.psd_m2_per_hz, loop, integrator=fit)
     a, b, var = fit.a, fit.b, fit.residual_variance_m2
@@ -216,6 +225,24 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
         raise RuntimeError("internal error: optimiser returned a controller below the margins")
     return _product(controller, psd=psd, mags=mags, rate_hz=rate_hz, noise_model=noise_model,
                     loop=loop, grid=grid, noise=noise, a=a, b=b, var=var, rep=rep)
+
+
+def _grid(psd: ModalPSD, rate_hz: float, loop: LoopParams):
+    """The evaluation grid every optimisation at ``rate_hz`` integrates on."""
+    return evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, loop.psd_extrapolation,
+                           relative_resolution=loop.frequency_resolution)
+
+
+def design_predictive(psd: ModalPSD, rate_hz: float, loop: LoopParams = LoopParams(),
+                      seed: int = 0) -> PredictiveCandidates:
+    """The predictive controllers of :func:`modal_residuals` designed on the noise ladder
+    (:func:`yieldao.ao.optimize.predictive_candidates`) for ``psd`` at ``rate_hz``:
+    independent of the sensor and the magnitudes, so one design serves them all
+    (``modal_residuals(..., candidates=...)``)."""
+    if not isinstance(psd, ModalPSD):
+        raise InputError(f"psd must be a yieldao.wavefront.products.ModalPSD, got {type(psd)}")
+    check_positive("rate_hz", rate_hz)
+    return predictive_candidates(_grid(psd, float(rate_hz), loop), loop, seed=seed)
 
 
 def controller_residuals(psd: ModalPSD, magnitudes, rate_hz: float, a, b,
@@ -247,8 +274,7 @@ def controller_residuals(psd: ModalPSD, magnitudes, rate_hz: float, a, b,
     rep = require_stable(T, a, b, loop.pure_delay_frames, loop.min_gain_margin,
                          loop.min_phase_margin_deg)
     noise_model = _sensor(noise_model, n_modes, telescope, wfs)
-    grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, loop.psd_extrapolation,
-                           relative_resolution=loop.frequency_resolution)
+    grid = _grid(psd, rate_hz, loop)
     noise = noise_model.noise_psd_m2_per_hz(mags, rate_hz)
     var = residual_variance(grid, noise, a, b, loop.pure_delay_frames)
     return _product(name, psd=psd, mags=mags, rate_hz=rate_hz, noise_model=noise_model,

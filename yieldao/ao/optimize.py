@@ -27,8 +27,8 @@ from .stability import acceptable
 from .transfer import h_wfs, integrator_coefficients
 
 __all__ = ["EvaluationGrid", "evaluation_grid", "transfer_integrals", "max_integrator_gain",
-           "optimize_integrator", "optimize_predictive", "residual_variance",
-           "FittedController"]
+           "optimize_integrator", "optimize_predictive", "predictive_candidates",
+           "residual_variance", "FittedController", "PredictiveCandidates"]
 
 #: Number of gains of the coarse integrator grid (plus gain 0).
 N_COARSE_GAINS = 96
@@ -426,10 +426,82 @@ def noise_ladder(grid: EvaluationGrid) -> np.ndarray:
     return 10.0 ** ((lo[None, :] + np.arange(n)[:, None]) / LADDER_PER_DEX)
 
 
+@dataclass(frozen=True)
+class PredictiveCandidates:
+    """Predictive controllers designed on the noise ladder (:func:`noise_ladder`) of one
+    evaluation grid: every start of every ladder level after the pattern search.
+
+    They depend on the modal PSDs, the loop rate, the loop parameters and the seed only --
+    not on the magnitudes or the sensor of a call -- so one set serves every sensor, WFS
+    sampling and magnitude grid at that rate (Fig. 12's five samplings, the WFS-model
+    comparison and the loop-rate study's noise models share the design of one rate).
+    :func:`optimize_predictive` picks, per (magnitude, mode), the best of them at the
+    call's noise level.
+
+    theta : (n_cand, n_modes, p + 1 + q)  controllers ``(a_0..a_p, b_1..b_q)`` per mode
+    rate_hz : float  loop rate they were designed for
+    p, q : int  controller orders (``LoopParams.predictive_p``, ``predictive_q``)
+    """
+
+    theta: np.ndarray
+    rate_hz: float
+    p: int
+    q: int
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.theta.shape[1])
+
+
+def _search_loops(loop: LoopParams):
+    """The search strategies to run: the default one, and the option's beside it when
+    ``predictive_coefficient_bound`` or ``predictive_pole_starts`` is set (both results are
+    candidates, so the option is never worse than the default, at twice its cost)."""
+    if loop.predictive_coefficient_bound != 1.0 or loop.predictive_pole_starts:
+        return [replace(loop, predictive_coefficient_bound=1.0, predictive_pole_starts=0), loop]
+    return [loop]
+
+
+def _check_search_options(loop: LoopParams):
+    p, q = loop.predictive_p, loop.predictive_q
+    if p < 0 or q < 1:
+        raise InputError(f"predictive orders p = {p} (>= 0) and q = {q} (>= 1) required")
+    if not (np.isfinite(loop.predictive_coefficient_bound)
+            and loop.predictive_coefficient_bound >= 1.0):
+        raise InputError("loop.predictive_coefficient_bound must be finite and >= 1, got "
+                         f"{loop.predictive_coefficient_bound!r}")
+    if int(loop.predictive_pole_starts) != loop.predictive_pole_starts or \
+            loop.predictive_pole_starts < 0:
+        raise InputError("loop.predictive_pole_starts must be an integer >= 0, got "
+                         f"{loop.predictive_pole_starts!r}")
+
+
+def predictive_candidates(grid: EvaluationGrid, loop: LoopParams = LoopParams(),
+                          n_random: int = 1024, n_iter: int = 60, n_global_starts: int = 3,
+                          step_tol: float = 1e-3, seed: int = 0) -> PredictiveCandidates:
+    """The ladder design of :func:`optimize_predictive` (its expensive part), for reuse.
+
+    Runs the seeded global sample and pattern search of :func:`optimize_predictive` at
+    every level of :func:`noise_ladder` and returns all refined starts. Passing the result
+    to :func:`optimize_predictive` (``candidates=``) gives bit for bit the controllers it
+    would design itself, at a fraction of the cost (the final pick is two integrals per
+    candidate).
+    """
+    _check_search_options(loop)
+    lad = noise_ladder(grid)
+    n_modes = grid.psd_m2_per_hz.shape[0]
+    k = loop.predictive_p + 1 + loop.predictive_q
+    stack = np.concatenate([_predictive_search(grid, lad, lp, None, n_random, n_iter,
+                                               n_global_starts, step_tol, seed)[1]
+                            for lp in _search_loops(loop)])
+    return PredictiveCandidates(stack.reshape(-1, n_modes, k), float(1.0 / grid.period_s),
+                                int(loop.predictive_p), int(loop.predictive_q))
+
+
 def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopParams = LoopParams(),
                         integrator_gain=None, n_random: int = 1024, n_iter: int = 60,
                         n_global_starts: int = 3, step_tol: float = 1e-3, seed: int = 0,
-                        ladder: bool = True):
+                        ladder: bool = True, candidates: PredictiveCandidates | None = None):
     """Optimal predictive controller per (magnitude, mode) (eq. 9 (``optimize_PC``)).
 
     With ``ladder=True`` (default) the search runs at the levels of :func:`noise_ladder`
@@ -439,7 +511,9 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     does not depend on the call, the residual is **monotone in the noise level** -- in
     magnitude within a call, and across calls with different sensors (an ideal sensor never
     does worse than a noisier one; issue 11). ``ladder=False`` optimises at the call's
-    levels (monotone in magnitude only).
+    levels (monotone in magnitude only). The ladder design can be computed once with
+    :func:`predictive_candidates` and passed as ``candidates`` to every call on the same
+    grid (same result, bit for bit; the search arguments are then those of the design).
 
     Parameters ``theta = (a_0..a_p, b_1..b_q)`` with ``p, q = loop.predictive_p,
     loop.predictive_q``, bounded ``a_0 in [0, 1]``, the others in ``[-1, 1]`` (paper section
@@ -469,37 +543,24 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     -------
     FittedController  (a : (n_mag, n_modes, p + 1), b : (n_mag, n_modes, q))
     """
+    _check_search_options(loop)
     p, q = loop.predictive_p, loop.predictive_q
-    if p < 0 or q < 1:
-        raise InputError(f"predictive orders p = {p} (>= 0) and q = {q} (>= 1) required")
-    if not (np.isfinite(loop.predictive_coefficient_bound)
-            and loop.predictive_coefficient_bound >= 1.0):
-        raise InputError("loop.predictive_coefficient_bound must be finite and >= 1, got "
-                         f"{loop.predictive_coefficient_bound!r}")
-    if int(loop.predictive_pole_starts) != loop.predictive_pole_starts or \
-            loop.predictive_pole_starts < 0:
-        raise InputError("loop.predictive_pole_starts must be an integer >= 0, got "
-                         f"{loop.predictive_pole_starts!r}")
     n_modes = grid.psd_m2_per_hz.shape[0]
     noise = _check_noise(noise_psd_m2_per_hz, n_modes)
-    # the option's search (wider box, pole-zero starts) runs beside the default one and
-    # both results are candidates: never worse than the default, at twice its cost
-    loops = [loop]
-    if loop.predictive_coefficient_bound != 1.0 or loop.predictive_pole_starts:
-        loops = [replace(loop, predictive_coefficient_bound=1.0, predictive_pole_starts=0),
-                 loop]
     if not ladder:
+        if candidates is not None:
+            raise InputError("candidates are ladder designs: pass them with ladder=True")
         runs = [_predictive_search(grid, noise, lp, integrator_gain, n_random, n_iter,
-                                   n_global_starts, step_tol, seed) for lp in loops]
+                                   n_global_starts, step_tol, seed) for lp in _search_loops(loop)]
         th, j = runs[0][0], runs[0][2]
         for th_o, _, j_o in runs[1:]:
             th = np.where((j_o < j)[..., None], th_o, th)
             j = np.minimum(j, j_o)
         return FittedController(th[..., :p + 1], th[..., p + 1:], j, "predictive")
-    lad = noise_ladder(grid)
-    stack = np.concatenate([_predictive_search(grid, lad, lp, None, n_random, n_iter,
-                                               n_global_starts, step_tol, seed)[1]
-                            for lp in loops])
+    if candidates is None:
+        candidates = predictive_candidates(grid, loop, n_random, n_iter, n_global_starts,
+                                           step_tol, seed)
+    _check_candidates(candidates, grid, loop)
     if integrator_gain is None:
         integrator_gain = optimize_integrator(grid, noise, loop).gain
     k = p + 1 + q
@@ -508,7 +569,7 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     th_int[..., p + 1] = 1.0
     # (n_cand, n_mode, k) candidates per mode: the ladder's (all starts, all levels) and
     # the call's optimised integrators (any magnitude)
-    cands = np.concatenate([stack.reshape(-1, n_modes, k), th_int], axis=0)
+    cands = np.concatenate([candidates.theta, th_int], axis=0)
     cands = np.concatenate([cands, np.zeros((1, n_modes, k))], axis=0)   # open loop
     cands[-1, :, p + 1] = 1.0
     nc = cands.shape[0]
@@ -526,6 +587,22 @@ def optimize_predictive(grid: EvaluationGrid, noise_psd_m2_per_hz, loop: LoopPar
     th = np.moveaxis(th, 0, 1)
     j = np.take_along_axis(jj, pick[..., None], -1)[..., 0].T
     return FittedController(th[..., :p + 1], th[..., p + 1:], j, "predictive")
+
+
+def _check_candidates(c: PredictiveCandidates, grid: EvaluationGrid, loop: LoopParams):
+    """Candidates must have been designed for this grid's modes, rate and controller order."""
+    if not isinstance(c, PredictiveCandidates):
+        raise InputError(f"candidates must be PredictiveCandidates, got {type(c).__name__}")
+    n_modes = grid.psd_m2_per_hz.shape[0]
+    k = loop.predictive_p + 1 + loop.predictive_q
+    if c.theta.ndim != 3 or c.theta.shape[1:] != (n_modes, k) or \
+            (c.p, c.q) != (loop.predictive_p, loop.predictive_q):
+        raise InputError(f"candidates have shape {c.theta.shape} and orders (p, q) = "
+                         f"({c.p}, {c.q}); this grid and loop need (n_cand, {n_modes}, {k}) "
+                         f"and ({loop.predictive_p}, {loop.predictive_q})")
+    if not np.isclose(c.rate_hz, 1.0 / grid.period_s, rtol=1e-12):
+        raise InputError(f"candidates were designed at {c.rate_hz:g} Hz, the grid's loop "
+                         f"runs at {1.0 / grid.period_s:g} Hz")
 
 
 def _pole_zero_sample(p, q, n, g_max, seed):

@@ -14,6 +14,7 @@ the paper's): EECs per star 2000 (1e4), LGS yield sweep every 1 mag (0.5).
 """
 from __future__ import annotations
 
+import concurrent.futures as cf
 import dataclasses
 import json
 import time
@@ -43,9 +44,9 @@ from .residuals import cached_residuals
 from .results import (AOSummary, ContrastSummary, DemoResults, RateCrossover, SensorComparison,
                       ValidationSummary, WavefrontSummary, YieldSummary)
 from .scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask, figure12_scenarios,
-                       figure13_scenarios, scenario_sweep_compute)
+                       figure13_scenarios, predictive_design_for, scenario_sweep_compute)
 from .sensors import wfs_for
-from .sweep import run_sweep
+from .sweep import process_pool, resolve_scheduler, run_sweep
 from .validate import DEMO_VALIDATION, ValidationSettings, demo_validation
 
 __all__ = ["DemoSettings", "run_demo", "wavefront_stage", "ao_stage", "contrast_stage",
@@ -87,11 +88,36 @@ class DemoSettings:
         return cls(n_planets_per_star=10_000, yield_magnitude_step=0.5)
 
 
+class _Jobs:
+    """Where the demo's independent pieces run: one process pool shared by every stage
+    when the scheduler resolves to local processes ("auto" on a multi-core machine), else
+    in this process at submission (serial; a Dask address takes the contrast sweep only).
+    Every piece is a pure function of its inputs with its products cached by content, so
+    the numbers are the same whichever way they run (``tests/test_pipeline_demo.py``)."""
+
+    def __init__(self, scheduler, n_workers):
+        sched = resolve_scheduler(scheduler)
+        self.pool = process_pool(n_workers) if sched == "processes" else None
+        #: what the contrast sweep runs on: the shared pool, or the scheduler as given
+        self.sweep = self.pool if self.pool is not None else sched
+
+    def submit(self, fn, *args, **kw) -> cf.Future:
+        if self.pool is not None:
+            return self.pool.submit(fn, *args, **kw)
+        done = cf.Future()
+        done.set_result(fn(*args, **kw))
+        return done
+
+    def close(self, failed: bool):
+        if self.pool is not None:
+            self.pool.shutdown(wait=not failed, cancel_futures=failed)
+
+
 class _Stages:
     """Progress bars per stage and wall-time bookkeeping."""
 
     def __init__(self, progress: bool):
-        self.bar = tqdm(total=4, desc="yieldao demo", unit="stage", disable=not progress)
+        self.bar = tqdm(total=5, desc="yieldao demo", unit="stage", disable=not progress)
         self.times = {}
         self.t0 = time.perf_counter()
 
@@ -112,12 +138,27 @@ def _csv(df: pd.DataFrame, path: Path):
 
 
 # ----------------------------------------------------------------------------- stage 1
-def wavefront_stage(out: Path, cfg: Config, s: DemoSettings, cache: str):
+SERIES = ("A", "B", "C", "random")
+
+
+def wavefront_jobs(cfg: Config, s: DemoSettings, cache: str, jobs: _Jobs | None = None) -> dict:
+    """Start the PCA of each series (:func:`yieldao.wavefront.series_modes`, 60 modes for
+    the random-segment case); name -> future of (basis, psd)."""
+    submit = (jobs or _Jobs(None, None)).submit
+    return {name: submit(series_modes, name, cfg, seed=s.seed,
+                         n_modes=60 if name == "random" else cfg.series.n_modes,
+                         cache_dir=cache) for name in SERIES}
+
+
+def wavefront_stage(out: Path, cfg: Config, s: DemoSettings, cache: str,
+                    series: dict | None = None):
+    """Table 1 and Figs. 1-2 of the series (:func:`wavefront_jobs`, started here unless
+    ``series`` is given)."""
     products, tables = {}, []
     total, first3, first8, extra = {}, {}, {}, {}
-    for name in ("A", "B", "C", "random"):
-        n_modes = 60 if name == "random" else cfg.series.n_modes
-        basis, psd = series_modes(name, cfg, seed=s.seed, n_modes=n_modes, cache_dir=cache)
+    series = wavefront_jobs(cfg, s, cache) if series is None else series
+    for name in SERIES:
+        basis, psd = series[name].result()
         products[name] = (basis, psd)
         t = modes_table(basis, psd, 10)
         t.insert(0, "series", name)
@@ -194,6 +235,14 @@ def ao_stage(out: Path, cfg: Config, s: DemoSettings, products, mags, cache: str
         B_integrator_mode1_only_from_V=_faintest(mags, integ.gain[:, 1:].max(axis=1) > 0),
         B_integrator_mode1_until_V=_faintest(mags, integ.gain[:, 0] > 0),
         relaxation=_relaxation(cfg), **_read_noise(cfg))
+
+
+def _lqg_residuals(cfg: Config, s: DemoSettings, product_b, mags, cache: str) -> None:
+    """The LQG residuals of :func:`ao_stage` (B, 1 kHz), into the residual cache."""
+    basis, psd = product_b
+    n = CONTROLLED_MODES["B"]
+    cached_residuals(psd.truncate(n), mags, 1000.0, "lqg", wfs_for(basis, WFS_NPIX, cfg, n_modes=n),
+                     cfg.loop, s.seed, cache)
 
 
 def _read_noise(cfg: Config) -> dict:
@@ -298,15 +347,31 @@ def contrast_scenarios(mags, s: DemoSettings):
 
 
 def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
-                   progress: bool = True):
+                   progress: bool = True, jobs: _Jobs | None = None):
     base, fig12, fig13 = contrast_scenarios(mags, s)
     # the random-segment scenarios (40 controlled modes, the longest optimisations) first,
     # so that a process pool does not end on one long task (order does not change a number)
     everything = list(dict.fromkeys(fig13 + base + fig12))
     tasks = [SweepTask(sc, cfg, cache) for sc in everything]
-    done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios", progress=progress,
-                     scheduler=s.scheduler, n_workers=s.n_workers,
-                     desc="contrast scenarios")
+    sweep = dict(scheduler=s.scheduler if jobs is None else jobs.sweep, n_workers=s.n_workers,
+                 progress=progress, desc="contrast scenarios")
+    if jobs is not None and jobs.pool is not None:
+        # on the shared pool: each predictive design (one per series and rate, shared by
+        # Fig. 12's samplings) first, one job each, beside the scenarios that need none;
+        # then the predictive scenarios, which only pick from the designs
+        designs = {(sc.series, sc.controlled(), sc.seed, sc.rms_scale, r): sc
+                   for sc in everything if sc.controller == "predictive" for r in sc.rates_hz}
+        pending = [jobs.submit(predictive_design_for, sc, key[-1], cfg, cache)
+                   for key, sc in designs.items()]
+        first = [t for t in tasks if t.scenario.controller != "predictive"]
+        done = run_sweep(first, scenario_sweep_compute, Path(cache) / "scenarios", **sweep)
+        for job in pending:
+            job.result()
+        done.update(run_sweep([t for t in tasks if t not in done], scenario_sweep_compute,
+                              Path(cache) / "scenarios", **sweep))
+        done = {t: done[t] for t in tasks}
+    else:
+        done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios", **sweep)
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
     cdir = out / "contrast"
     cdir.mkdir(exist_ok=True)
@@ -400,14 +465,42 @@ def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     return summ, alloc
 
 
-def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
+def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None = None) -> dict:
+    """Start the demo's yield optimisations (each a :func:`run_yields_cached`, submitted
+    to ``jobs``): "default" (C predictive, every scenario), "revisit" (issue 10: every one
+    of the ``YieldParams.min_visits`` visits credited, LGS V = -4 and 0 only, as the
+    photometry costs ``detection_epochs`` times more) and one per series for the A/B/C
+    comparison. Returns name -> future of (summary, allocations)."""
+    submit = (jobs or _Jobs(None, None)).submit
     params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star)
     floors = tuple(cfg.yields.noise_floor_fractions)
     c_pred = _paper(by, "C", "predictive")
     c_open = _paper(by, "C", "open")
     grid = _yield_grid(c_pred, s.yield_magnitude_step)
-    summ, alloc = run_yields_cached(c_pred, c_open, params, floors, grid,
-                              ("stable", "lgs", "no-ao", "ngs-weighted", "ngs"), cache)
+    runs = {"default": submit(run_yields_cached, c_pred, c_open, params, floors, grid,
+                              ("stable", "lgs", "no-ao", "ngs-weighted", "ngs"), cache)}
+    if s.revisit:
+        rparams = dataclasses.replace(params, detection_epochs=params.min_visits)
+        rgrid = grid[np.isclose(grid[:, None], [-4.0, 0.0]).any(axis=1)]
+        runs["revisit"] = submit(run_yields_cached, c_pred, c_open, rparams, floors, rgrid,
+                                 ("stable", "lgs", "no-ao"), cache)
+    if s.compare_series_yields:
+        for series in ("A", "B", "C"):
+            runs[series] = submit(run_yields_cached, _paper(by, series, "predictive"),
+                                  _paper(by, series, "open"), params, floors,
+                                  np.array([-4.0, 0.0, 5.0, 10.0]),
+                                  ("stable", "lgs", "no-ao", "ngs"), cache)
+    return runs
+
+
+def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str,
+                runs: dict | None = None):
+    """Tables and figures of the yield runs (:func:`yield_runs`, started here unless
+    ``runs`` is given)."""
+    runs = yield_runs(cfg, s, by, cache) if runs is None else runs
+    params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star)
+    floors = tuple(cfg.yields.noise_floor_fractions)
+    summ, alloc = runs["default"].result()
     ydir = out / "yields"
     ydir.mkdir(exist_ok=True)
     _csv(summ, ydir / "summary_C_predictive.csv")
@@ -416,14 +509,8 @@ def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
     plot_targets(alloc, ydir / "targets_distance_V.png")
     summary = _yield_summary(summ, floors, params.detection_epochs)
     revisit = None
-    if s.revisit:
-        # issue 10: the same yields with revisit credit over the visits (the documented
-        # upper case of AYO's cadence), beside the single-visit default; the report's
-        # LGS magnitudes only (the photometry costs detection_epochs times more)
-        rparams = dataclasses.replace(params, detection_epochs=params.min_visits)
-        rgrid = grid[np.isclose(grid[:, None], [-4.0, 0.0]).any(axis=1)]
-        rsumm, _ = run_yields_cached(c_pred, c_open, rparams, floors, rgrid,
-                                     ("stable", "lgs", "no-ao"), cache)
+    if "revisit" in runs:
+        rsumm, _ = runs["revisit"].result()
         _csv(rsumm, ydir / "summary_C_predictive_revisits.csv")
         revisit = _yield_summary(rsumm, floors, params.min_visits)
     # NGS weighting table: baseline targets per magnitude and the LGS relative yield there
@@ -443,12 +530,10 @@ def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str):
     # catalogue-driven table: per spectral type and distance bin
     _csv(_catalogue_table(alloc), ydir / "catalogue_yield_table.csv")
     comparison = None
-    if s.compare_series_yields:
+    if all(series in runs for series in ("A", "B", "C")):
         comp = []
         for series in ("A", "B", "C"):
-            pred, open_ = _paper(by, series, "predictive"), _paper(by, series, "open")
-            sm, _ = run_yields_cached(pred, open_, params, floors, np.array([-4.0, 0.0, 5.0, 10.0]),
-                                ("stable", "lgs", "no-ao", "ngs"), cache)
+            sm, _ = runs[series].result()
             for f in floors:
                 sel = sm[sm.floor_fraction == f]
                 row = {"series": series, "floor_fraction": f,
@@ -540,23 +625,37 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         raise InputError("the demo needs a magnitude grid containing -4 and 0")
     t_start = time.perf_counter()
     stages = _Stages(progress)
+    jobs = _Jobs(settings.scheduler, settings.n_workers)
+    failed = True
     try:
-        products, table1, wavefront = wavefront_stage(out, config, settings, cache)
+        # the series (on the pool), then the time-domain check, which depends on no other
+        # stage and runs beside all of them (the pool takes jobs in submission order)
+        series = wavefront_jobs(config, settings, cache, jobs)
+        check = jobs.submit(validation_stage, out, config, settings, cache)
+        products, table1, wavefront = wavefront_stage(out, config, settings, cache, series)
         stages.done("wavefront")
+        # the Kalman controller of Fig. 7, the AO stage's one optimisation that no contrast
+        # scenario shares, is computed beside the sweep (into the residual cache)
+        lqg = jobs.submit(_lqg_residuals, config, settings, products["B"], mags, cache)
         # the contrast sweep runs before the AO figures: its scenarios optimise (on the
         # process pool) most of the controllers the AO stage and the loop-rate study draw,
         # which then come from the shared residual cache; the order changes no number
         maps, by, comparison, contrast = contrast_stage(out, config, settings, mags, cache,
-                                                        progress)
+                                                        progress, jobs)
         stages.done("contrast")
+        runs = yield_runs(config, settings, by, cache, jobs)   # on the pool meanwhile
+        lqg.result()
         ao = ao_stage(out, config, settings, products, mags, cache)
         rates = rate_study(config, settings, products, mags, cache)
         sensors = sensor_study(config, settings, products, mags, cache)
         stages.done("ao")
-        _, yields, revisit, ycomp = yield_stage(out, config, settings, by, cache)
+        _, yields, revisit, ycomp = yield_stage(out, config, settings, by, cache, runs)
         stages.done("yields")
-        validation = validation_stage(out, config, settings, cache)
+        validation = check.result()
+        stages.done("check")
+        failed = False
     finally:
+        jobs.close(failed)
         stages.close()
     results = DemoResults(wavefront, ao, tuple(map(float, mags)), rates, sensors, contrast,
                           yields, revisit, validation, dataclasses.asdict(settings),

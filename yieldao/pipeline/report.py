@@ -77,8 +77,8 @@ def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config)
         "# yieldao demo report",
         "",
         f"yieldao {__version__}; wall time {res.wall_time_s:.0f} s "
-        f"(stages: " + ", ".join(f"{k} {v:.0f} s" for k, v in res.stage_times_s.items())
-        + "). Synthetic series (seed "
+        f"(stage ends after: " + ", ".join(f"{k} {v:.0f} s" for k, v in res.stage_times_s.items())
+        + "; independent pieces of the stages run together on a process pool). Synthetic series (seed "
         f"{s['seed']}), {_coronagraph_sentence(config.coronagraph)}, ExoCat-1 catalogue. "
         f"Reduced sizes: {s['n_planets_per_star']} EECs per star, LGS yield sweep every "
         f"{s['yield_magnitude_step']:g} mag (`yieldao demo --full` for 10^4 and 0.5).",

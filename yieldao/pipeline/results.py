@@ -205,6 +205,9 @@ class DemoResults:
     validation: ValidationSummary | None
     settings: Mapping                       # DemoSettings as a dict
     wall_time_s: float
+    #: wall time from the end of the previous stage to the end of each stage, as the
+    #: demo's process sees it (the validation "check" runs beside every other stage, so
+    #: its entry is only the wait for it at the end)
     stage_times_s: Mapping[str, float]
 
     def to_dict(self) -> dict:

@@ -45,13 +45,13 @@ from ..coronagraph.sensitivity import compute_sensitivity
 from ..defaults import CONTROLLED_MODES, PM, SERIES_NAMES, Config
 from ..errors import InputError, check_choice
 from ..wavefront import make_luvoir_a_pupil, series_modes
-from .residuals import cached_best_rate_residuals
+from .residuals import cached_best_rate_residuals, cached_predictive_design
 from .sensors import WFS_KINDS, wfs_for
 
 __all__ = ["ContrastScenario", "SweepTask", "compute_contrast", "write_scenario_yip",
            "series_file_hash", "check_series_grid", "design_grid", "scenario_sweep_compute",
            "CONTROLLERS", "SYNTHETIC_SERIES", "scenario_provenance", "figure12_scenarios",
-           "figure13_scenarios", "PAPER_RATES_HZ", "WFS_NPIX"]
+           "figure13_scenarios", "PAPER_RATES_HZ", "WFS_NPIX", "predictive_design_for"]
 
 CONTROLLERS = ("open", "integrator", "predictive", "lqg", "bound")
 SYNTHETIC_SERIES = SERIES_NAMES
@@ -212,6 +212,24 @@ def compute_contrast(scenario: ContrastScenario, config: Config = Config(),
     residual = np.sqrt(res_var.sum(axis=1) + psd.variance_m2()[n_ctrl:].sum())
     return dataclasses.replace(cmap, loop_rate_hz=rates, residual_rms_m=residual,
                                open_loop_rms_m=float(np.sqrt(psd.variance_m2().sum())))
+
+
+def predictive_design_for(scenario: ContrastScenario, rate_hz: float, config: Config = Config(),
+                          cache_dir=None) -> None:
+    """Compute into ``cache_dir`` the predictive design (:func:`~.residuals.cached_predictive_design`)
+    that ``scenario`` draws at ``rate_hz`` -- the same PSD, rate, loop and seed as
+    :func:`compute_contrast` uses. Scenarios that differ in WFS sampling, sensor or
+    magnitudes share it; the demo computes each one once, before the scenarios that need
+    it, so that two pool workers never design the same controllers at once."""
+    if scenario.controller != "predictive":
+        raise InputError(f"scenario {scenario.label()} is not predictive")
+    n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
+    _, psd = series_modes(scenario.series, config, seed=scenario.seed,
+                          n_modes=max(config.series.n_modes, n_needed),
+                          rms_scale=scenario.rms_scale, cache_dir=cache_dir)
+    n_ctrl = min(scenario.controlled(), psd.n_modes)
+    cached_predictive_design(psd.truncate(n_ctrl), float(rate_hz), config.loop, scenario.seed,
+                             cache_dir)
 
 
 def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude: float,

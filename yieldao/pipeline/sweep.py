@@ -9,7 +9,9 @@ Because ``compute`` is pure and results are stored exactly, the numbers are iden
 whichever way the sweep runs.
 
 Execution: ``scheduler=None`` or ``"serial"`` (default), ``"processes"`` (a local
-``ProcessPoolExecutor`` with ``n_workers``), or the address of a running Dask scheduler
+``ProcessPoolExecutor`` with ``n_workers``, :func:`process_pool`), ``"auto"`` (processes
+on a multi-core machine), an open ``concurrent.futures.Executor`` (shared with other work
+of the caller, left open), or the address of a running Dask scheduler
 (``"tcp://host:8786"``) or a ``distributed.Client``.
 """
 from __future__ import annotations
@@ -26,7 +28,24 @@ from tqdm.auto import tqdm
 from .._io import NpzCache, content_key
 from ..errors import InputError
 
-__all__ = ["scenario_label", "run_sweep", "check_scheduler_reachable"]
+__all__ = ["scenario_label", "run_sweep", "check_scheduler_reachable", "process_pool",
+           "resolve_scheduler"]
+
+
+def resolve_scheduler(scheduler):
+    """``"auto"`` -> ``"processes"`` on a multi-core machine, else None (serial); any
+    other value unchanged."""
+    if isinstance(scheduler, str) and scheduler == "auto":
+        return "processes" if (os.cpu_count() or 1) > 1 else None
+    return scheduler
+
+
+def process_pool(n_workers: int | None = None) -> cf.ProcessPoolExecutor:
+    """A local process pool of ``n_workers`` (None: every core) started with "spawn", not
+    the POSIX default "fork": the parent may hold threads (BLAS, and JAX when yippy was
+    imported) that a forked child would inherit half-locked."""
+    return cf.ProcessPoolExecutor(max_workers=n_workers,
+                                  mp_context=multiprocessing.get_context("spawn"))
 
 
 def _key(scenario) -> str:
@@ -72,17 +91,23 @@ def check_scheduler_reachable(address: str, timeout_s: float) -> None:
 
 def _submit_all(todo, compute, scheduler, n_workers, connect_timeout_s=10.0):
     """Yield (scenario, result) as they complete."""
-    if scheduler == "auto":            # a local pool on a multi-core machine
-        scheduler = "processes" if (os.cpu_count() or 1) > 1 else None
+    scheduler = resolve_scheduler(scheduler)
     if scheduler in (None, "serial"):
         for sc in todo:
             yield sc, compute(sc)
         return
+    if isinstance(scheduler, cf.Executor):        # the caller's pool: left open
+        futures = {scheduler.submit(compute, sc): sc for sc in todo}
+        try:
+            for fut in cf.as_completed(futures):
+                yield futures[fut], fut.result()
+        except BaseException:
+            for fut in futures:                       # Ctrl-C: drop what has not started
+                fut.cancel()
+            raise
+        return
     if scheduler == "processes":
-        # "spawn", not the POSIX default "fork": the parent may hold threads (BLAS, and
-        # JAX when yippy was imported) that a forked child would inherit half-locked
-        pool = cf.ProcessPoolExecutor(max_workers=n_workers,
-                                      mp_context=multiprocessing.get_context("spawn"))
+        pool = process_pool(n_workers)
         try:
             futures = {pool.submit(compute, sc): sc for sc in todo}
             for fut in cf.as_completed(futures):
@@ -131,7 +156,8 @@ def run_sweep(scenarios, compute, out_dir, *, scheduler=None, n_workers: int | N
         Pure, picklable (module-level) function returning a dict of numpy arrays.
     out_dir : path
     scheduler : None, "serial", "auto" (processes on a multi-core machine, else serial),
-        "processes", a Dask address, or a distributed.Client
+        "processes", an open concurrent.futures.Executor, a Dask address, or a
+        distributed.Client
     n_workers : int, optional
         Local processes (``scheduler="processes"``).
     progress : bool

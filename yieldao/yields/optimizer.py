@@ -10,7 +10,10 @@ Here each star's curve of expected EECs vs *total* time on it (visits, overheads
 characterisation included) is replaced by its concave envelope from the origin -- the
 smallest concave function above the true points, which absorbs the fixed costs. The sum of
 concave piecewise-linear functions under a linear budget and per-star caps is a linear
-program (solved with cvxpy + HiGHS). Its value is an *upper bound* on the true optimum
+program with one budget row: a fractional knapsack over the envelope segments, whose
+optimum fills the segments in order of decreasing slope (Dantzig 1957) -- solved in closed
+form by default, or as an LP with cvxpy + HiGHS / Clarabel (``solver=``; the tests check
+that both give the same optimum and allocation). Its value is an *upper bound* on the true optimum
 *on the time grid* (the per-visit exposures the curves are sampled at);
 the LP solution sits on envelope vertices (true points) except for at most a few stars,
 which are rounded onto true points, and the leftover budget is spent greedily. The
@@ -29,7 +32,7 @@ import numpy as np
 
 from .._solvers import quiet_highs
 from ..defaults import SECONDS_PER_DAY, SECONDS_PER_YEAR, YieldParams
-from ..errors import InputError, check_finite
+from ..errors import InputError, check_choice, check_finite
 from .completeness import CompletenessCurves
 
 __all__ = ["Allocation", "concave_envelope", "allocate", "allocate_slsqp", "SlsqpResult",
@@ -132,7 +135,7 @@ def _prepare(curves: CompletenessCurves, cap_s: float, budget_s: float):
 
 
 def allocate(curves: CompletenessCurves, p: YieldParams = YieldParams(),
-             budget_s: float | None = None, solver: str = "HIGHS") -> Allocation:
+             budget_s: float | None = None, solver: str = "exact") -> Allocation:
     """Maximise the expected EEC yield under the budget with the convex relaxation.
 
     Parameters
@@ -142,16 +145,18 @@ def allocate(curves: CompletenessCurves, p: YieldParams = YieldParams(),
         ``mission_time_yr`` (budget unless given), ``max_time_per_star_s`` (per-star cap).
     budget_s : float, optional
         Total time including overheads [s].
-    solver : str
-        cvxpy solver for the LP ("HIGHS" default, or "CLARABEL").
+    solver : {"exact", "HIGHS", "CLARABEL"}
+        "exact" (default): the LP's closed-form optimum (segments by decreasing slope, the
+        budget ending inside one of them, whose slope is the shadow price); "HIGHS" or
+        "CLARABEL": the same LP solved by that cvxpy solver (slower by ~10^3; kept as the
+        check of the closed form).
 
     Raises
     ------
     InputError
         Non-positive budget, or a budget that cannot pay for a single target's visits.
     """
-    import cvxpy as cp
-
+    check_choice("solver", solver, ("exact", "HIGHS", "CLARABEL"))
     budget = mission_budget_s(p) if budget_s is None else float(budget_s)
     if not np.isfinite(budget) or budget <= 0:
         raise InputError(f"mission budget = {budget!r} s must be finite and > 0 "
@@ -190,34 +195,11 @@ def allocate(curves: CompletenessCurves, p: YieldParams = YieldParams(),
     dc = cost[seg_star, seg_to] - c_from
     dv = val[seg_star, seg_to] - v_from
 
-    # Scale the LP (times in units of the budget) for a well-conditioned solve.
-    # Box constraints as variable bounds (HiGHS column bounds) and HiGHS presolve off:
-    # its singleton-row presolve costs seconds on this one-row LP. The objective is
-    # scaled to O(1) (HiGHS's primal simplex failed on an unscaled instance). If a solve
-    # does not end optimal, fall back to HiGHS defaults, then Clarabel (interior point).
-    vscale = 1.0 / dv.max()
-    x = cp.Variable(dc.size, bounds=[0.0, 1.0])
-    budget_con = (dc / budget) @ x <= 1.0
-    prob = cp.Problem(cp.Maximize((vscale * dv) @ x), [budget_con])
-    attempts = [(solver, {"presolve": "off"} if solver.upper() == "HIGHS" else {})]
-    attempts += [(solver, {}), ("CLARABEL", {})]
-    errors = []
-    quiet_highs()      # no HiGHS banner on the command's stdout
-    for name, opts in attempts:
-        try:
-            prob.solve(solver=name, **opts)
-        except (cp.error.SolverError, ValueError) as exc:
-            errors.append(f"{name}{opts}: {exc}")
-            continue
-        if prob.status in ("optimal", "optimal_inaccurate") and x.value is not None:
-            solver = name
-            break
-        errors.append(f"{name}{opts}: status {prob.status}")
+    if solver == "exact":
+        xs, lam = _knapsack(dc, dv, budget)
     else:
-        raise InputError("allocation LP could not be solved: " + "; ".join(errors))
-    xs = np.clip(np.asarray(x.value, dtype=float), 0.0, 1.0)
+        xs, lam, solver = _solve_lp(dc, dv, budget, solver)
     bound = float(dv @ xs)
-    lam = float(budget_con.dual_value or 0.0) / budget / vscale
     np.add.at(env_time, seg_star, dc * xs)
 
     # Restore on the true curves: each star to the end of its last (nearly) full
@@ -228,6 +210,54 @@ def allocate(curves: CompletenessCurves, p: YieldParams = YieldParams(),
         grid[s] = max(grid[s], seg_to[j])
     grid = _greedy_fill(cost, val, ok, grid, budget)
     return _finish(curves, grid, env_time, bound, lam, budget, t0, solver)
+
+
+def _knapsack(dc, dv, budget):
+    """Closed-form optimum of ``max dv.x`` s.t. ``dc.x <= budget``, ``0 <= x <= 1``: the
+    segments by decreasing slope ``dv / dc`` (ties in segment order, which keeps each
+    star's envelope segments in order), full until the budget ends inside one, filled
+    in part. Returns ``(x, shadow price)``; the price is 0 when everything fits."""
+    order = np.lexsort((np.arange(dc.size), -(dv / dc)))
+    cum = np.cumsum(dc[order])
+    n_full = int(np.searchsorted(cum, budget, side="right"))
+    xs = np.zeros(dc.size)
+    xs[order[:n_full]] = 1.0
+    if n_full == dc.size:
+        return xs, 0.0
+    j = order[n_full]
+    xs[j] = (budget - (cum[n_full - 1] if n_full else 0.0)) / dc[j]
+    return xs, float(dv[j] / dc[j])
+
+
+def _solve_lp(dc, dv, budget, solver):
+    """The same LP with cvxpy (``solver`` "HIGHS" or "CLARABEL"); returns ``(x, shadow
+    price, solver used)``."""
+    import cvxpy as cp
+
+    # Scale the LP (times in units of the budget) for a well-conditioned solve.
+    # Box constraints as variable bounds (HiGHS column bounds) and HiGHS presolve off:
+    # its singleton-row presolve costs seconds on this one-row LP. The objective is
+    # scaled to O(1) (HiGHS's primal simplex failed on an unscaled instance). If a solve
+    # does not end optimal, fall back to HiGHS defaults, then Clarabel (interior point).
+    vscale = 1.0 / dv.max()
+    x = cp.Variable(dc.size, bounds=[0.0, 1.0])
+    budget_con = (dc / budget) @ x <= 1.0
+    prob = cp.Problem(cp.Maximize((vscale * dv) @ x), [budget_con])
+    attempts = [(solver, {"presolve": "off"} if solver == "HIGHS" else {})]
+    attempts += [(solver, {}), ("CLARABEL", {})]
+    errors = []
+    quiet_highs()      # no HiGHS banner on the command's stdout
+    for name, opts in attempts:
+        try:
+            prob.solve(solver=name, **opts)
+        except (cp.error.SolverError, ValueError) as exc:
+            errors.append(f"{name}{opts}: {exc}")
+            continue
+        if prob.status in ("optimal", "optimal_inaccurate") and x.value is not None:
+            xs = np.clip(np.asarray(x.value, dtype=float), 0.0, 1.0)
+            return xs, float(budget_con.dual_value or 0.0) / budget / vscale, name
+        errors.append(f"{name}{opts}: status {prob.status}")
+    raise InputError("allocation LP could not be solved: " + "; ".join(errors))
 
 
 def _greedy_fill(cost, val, ok, grid, budget, max_iter: int = 10_000):
