@@ -54,16 +54,17 @@ def main() -> None:
     print(f"completeness curves, full catalogue, one scenario: {t_cc:.2f} s "
           f"(setup + curves = {t_prep + t_cc:.1f} s; target <= 60 s)")
 
-    allocate(cc, p)  # warm-up (imports)
-    times = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        a = allocate(cc, p)
-        times.append(time.perf_counter() - t0)
-    print(f"convex allocation (HiGHS LP on envelopes + restoration), {n} stars: "
-          f"median {np.median(times):.2f} s (target <= 2 s); yield {a.yield_eecs:.3f}, "
-          f"bound {a.upper_bound_eecs:.3f}, gap {a.gap_eecs:.2e} EECs, "
-          f"{a.n_targets} targets")
+    for solver in ("exact", "HIGHS"):
+        allocate(cc, p, solver=solver)  # warm-up (imports)
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            a = allocate(cc, p, solver=solver)
+            times.append(time.perf_counter() - t0)
+        print(f"convex allocation (envelope LP, solver {solver!r}, + restoration), {n} "
+              f"stars: median {np.median(times):.3f} s (target <= 2 s); yield "
+              f"{a.yield_eecs:.3f}, bound {a.upper_bound_eecs:.3f}, gap {a.gap_eecs:.2e} "
+              f"EECs, {a.n_targets} targets")
 
     # SLSQP on the best stars (SLSQP is O(n^3); EXOSIMS uses it on its target list).
     best = np.argsort(-cc.expected_eecs[:, -1])[:args.slsqp_stars]

@@ -20,7 +20,14 @@ def pytest_collection_modifyitems(config, items):
         else:
             rel = Path(item.fspath).resolve().relative_to(root)
             group = rel.parts[0] if len(rel.parts) > 1 else rel.stem
-        item.add_marker(pytest.mark.xdist_group(group))
+        item.add_marker(pytest.mark.xdist_group(SHARED_GROUPS.get(group, group)))
+
+
+#: Groups that compute the same products into the worker's ``shared_cache`` and so must
+#: share a worker: the regression pins of the dark-hole contrasts are the C predictive
+#: scenario (1600 frames, 16 px) that ``tests/contrast/test_maps.py``'s module fixture
+#: computes; on one worker it is optimised once (about 70 s saved on two workers).
+SHARED_GROUPS = {"regression": "contrast"}
 
 
 @pytest.fixture(scope="session")

@@ -35,10 +35,13 @@ from ..contrast.products import map_from_arrays, map_to_arrays
 from ..defaults import CONTROLLED_MODES, PM, Config
 from ..errors import InputError
 from ..wavefront import band_variance_fraction, modes_table, series_modes
+from ..wavefront.pca import implied_sample_count, isotropic_mode_fractions
 from ..wavefront.plots import plot_modes, plot_psds
+from ..wavefront.pupil import make_luvoir_a_pupil
 from ..yields.plots import plot_relative_yield, plot_targets
 from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary_table
 from .contrast_outputs import write_contrast_outputs
+from .paper import PAPER
 from .report import write_report
 from .residuals import cached_residuals
 from .results import (AOSummary, ContrastSummary, DemoResults, RateCrossover, SensorComparison,
@@ -93,7 +96,9 @@ class _Jobs:
     when the scheduler resolves to local processes ("auto" on a multi-core machine), else
     in this process at submission (serial; a Dask address takes the contrast sweep only).
     Every piece is a pure function of its inputs with its products cached by content, so
-    the numbers are the same whichever way they run (``tests/test_pipeline_demo.py``)."""
+    the numbers are the same whichever way they run (``results.json`` of a serial and a
+    pooled demo compared equal key for key; the sweep runner's own test compares serial,
+    own-pool and shared-pool results bit for bit)."""
 
     def __init__(self, scheduler, n_workers):
         sched = resolve_scheduler(scheduler)
@@ -175,9 +180,25 @@ def wavefront_stage(out: Path, cfg: Config, s: DemoSettings, cache: str,
         if name == "random":
             extra["random_10_pct"] = float(100 * cum[9])
             extra["random_40_pct"] = float(100 * cum[39])
+            extra["random_implied_samples"] = _isotropic_samples(basis, cum)
     table = pd.concat(tables, ignore_index=True)
     _csv(table, out / "table1_modes.csv")
     return products, table, WavefrontSummary(total, first3, first8, **extra)
+
+
+def _isotropic_samples(basis, cum) -> dict:
+    """Section 4.4: the number of white samples of 120 equal independent pistons whose
+    PCA puts the random series' (and the paper's) variance in the first 10 and 40 modes
+    (:func:`yieldao.wavefront.pca.isotropic_mode_fractions`, 10 draws per size from 45 to
+    1000 samples, which brackets both the paper's and the series' values)."""
+    pupil = make_luvoir_a_pupil(basis.mask.shape[-1])
+    counts = np.bincount(pupil.segment_index[pupil.mask].astype(int))
+    sizes = np.unique(np.round(np.geomspace(45, 1000, 14)).astype(int))
+    frac = isotropic_mode_fractions(sizes, counts[counts > 0], (10, 40), draws=10)
+    got = {"yieldao_10": cum[9], "yieldao_40": cum[39],
+           "paper_10": PAPER["random_10_pct"][0] / 100, "paper_40": PAPER["random_40_pct"][0] / 100}
+    return {k: implied_sample_count(v, sizes, frac[:, 0 if k.endswith("10") else 1])
+            for k, v in got.items()}
 
 
 # ----------------------------------------------------------------------------- stage 2
@@ -465,6 +486,10 @@ def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     return summ, alloc
 
 
+#: LGS magnitudes of the A/B/C yield comparison
+COMPARISON_MAGNITUDES = (-4.0, 0.0, 5.0, 10.0)
+
+
 def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None = None) -> dict:
     """Start the demo's yield optimisations (each a :func:`run_yields_cached`, submitted
     to ``jobs``): "default" (C predictive, every scenario), "revisit" (issue 10: every one
@@ -486,9 +511,12 @@ def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None 
                                  ("stable", "lgs", "no-ao"), cache)
     if s.compare_series_yields:
         for series in ("A", "B", "C"):
+            if series == "C" and np.isclose(grid[:, None], COMPARISON_MAGNITUDES).any(0).all():
+                runs[series] = runs["default"]   # the same run: its rows at those magnitudes
+                continue
             runs[series] = submit(run_yields_cached, _paper(by, series, "predictive"),
                                   _paper(by, series, "open"), params, floors,
-                                  np.array([-4.0, 0.0, 5.0, 10.0]),
+                                  np.array(COMPARISON_MAGNITUDES),
                                   ("stable", "lgs", "no-ao", "ngs"), cache)
     return runs
 
@@ -541,6 +569,8 @@ def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str,
                        "no_ao_rel": float(sel[sel.scenario == "no-ao"].relative_yield.iloc[0]),
                        "ngs_rel": float(sel[sel.scenario == "ngs"].relative_yield.iloc[0])}
                 lg = sel[sel.scenario == "lgs"]
+                lg = lg[np.isclose(lg.lgs_magnitude.to_numpy()[:, None],
+                                   COMPARISON_MAGNITUDES).any(axis=1)]
                 for m, rel in zip(lg.lgs_magnitude, lg.relative_yield):
                     row[f"lgs_{m:g}_rel"] = float(rel)
                 comp.append(row)

@@ -276,6 +276,7 @@ def claims_section(r: DemoResults, config) -> list:
               f"{_fmt(bm4)} pm ({_fmt(None if not (b0 and bm4) else (b0 / bm4) ** 2)}x) "
               "-- the servo error and the uncontrolled modes do not scale with flux.",
               _v5_sentence(c),
+              _random_sentence(r.wavefront),
               f"* **B integrator**: 'helps for V < 1' and 'halves sigma at V = -2.3' are "
               f"3.3 mag apart; yieldao {_fmt(ao.B_integrator_helps_below_V)} and "
               f"{_fmt(ao.B_integrator_halves_at_V)} "
@@ -321,6 +322,24 @@ def claims_section(r: DemoResults, config) -> list:
                   f"{_fmt(c.C_bound_contrast_gain_V0)} (predictive "
                   f"{_fmt(c.C_contrast_gain_V0)})."]
     return lines
+
+
+def _random_sentence(w) -> str:
+    """Section 4.4: the random series' 10- and 40-mode fractions against 120 equal
+    independent pistons, whose fractions depend only on the number of samples."""
+    n = w.random_implied_samples or {}
+    return (f"* **Random segments, 10 and 40 modes**: 120 equal independent pistons (the "
+            f"paper's model) put 8.3 % / 33 % of the variance in 10 / 40 modes in "
+            f"population; a finite record spreads the sample eigenvalues, so the fractions "
+            f"measure its effective number of samples. White samples give the paper's "
+            f"{PAPER['random_10_pct'][0]:g} % at {_fmt(n.get('paper_10'))} samples and its "
+            f"{PAPER['random_40_pct'][0]:g} % at {_fmt(n.get('paper_40'))}: no one record "
+            f"gives both. yieldao's 1/f series ({_fmt(w.random_10_pct)} % / "
+            f"{_fmt(w.random_40_pct)} %) implies {_fmt(n.get('yieldao_10'))} and "
+            f"{_fmt(n.get('yieldao_40'))} samples (`studies/random_segment_modes.py`). The "
+            "paper does not state its pistons' temporal statistics; its pair of numbers "
+            "points to unequal segment variances or correlated motions rather than the "
+            "stated model, which is what the synthetic series follows.")
 
 
 def _v5_sentence(c) -> str:

@@ -36,6 +36,10 @@ class WavefrontSummary:
     B_line_16p5_pct: float                 # B's variance in 16.5 +- 1.5 Hz
     random_10_pct: float                   # random segments: first 10 / 40 modes
     random_40_pct: float
+    #: white isotropic samples of the 120 pistons that give each fraction
+    #: (:func:`yieldao.wavefront.pca.implied_sample_count`): keys "yieldao_10",
+    #: "yieldao_40", "paper_10", "paper_40"
+    random_implied_samples: Mapping[str, float] = None
 
     def to_dict(self) -> dict:
         out = {}
@@ -45,6 +49,8 @@ class WavefrontSummary:
             out[f"{name}_first8_pct"] = self.first8_pct[name]
         out.update(B_line_16p5_pct=self.B_line_16p5_pct, random_10_pct=self.random_10_pct,
                    random_40_pct=self.random_40_pct)
+        for k, v in (self.random_implied_samples or {}).items():
+            out[f"random_implied_samples_{k}"] = v
         return out
 
 

@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import InputError, check_choice, check_integer
 from .products import ModalBasis, OPDSeries
 
-__all__ = ["pca_decompose"]
+__all__ = ["pca_decompose", "isotropic_mode_fractions", "implied_sample_count"]
 
 
 def _fix_signs(vt: np.ndarray, u: np.ndarray):
@@ -97,3 +97,58 @@ def pca_decompose(series: OPDSeries, n_modes: int = 50, *, method: str = "random
                       sample_interval_s=series.sample_interval_s,
                       total_variance_m2=total_ss / (series.n_frames * n_pix),
                       name=series.name)
+
+
+def isotropic_mode_fractions(n_samples, weights, n_modes=(10, 40), draws: int = 20,
+                             seed: int = 0) -> np.ndarray:
+    """Mean fraction of the variance in the first PCA modes of ``n_samples`` independent
+    white samples of an isotropic process (paper section 4.4: independent segment
+    pistons of equal variance, each segment ``weights`` pixels).
+
+    The population covariance gives every one of the ``weights.size`` modes the same
+    share (10 of 120 segments: 8.3 %); a finite sample spreads the sample eigenvalues
+    (Marchenko-Pastur), so the first modes hold more, the fewer the samples. The
+    fractions therefore measure the series' effective number of independent samples,
+    not the PCA (``studies/random_segment_modes.py``).
+
+    Parameters
+    ----------
+    n_samples : sequence of int (>= 2)
+    weights : (n_dof,) pixel count of each degree of freedom (> 0)
+    n_modes : modes whose cumulative fraction is returned
+    draws, seed : Monte-Carlo draws per sample size and their seed
+
+    Returns
+    -------
+    (n_sizes, len(n_modes)) mean cumulative variance fractions
+    """
+    w = np.asarray(weights, dtype=float)
+    if w.ndim != 1 or w.size < max(n_modes) or np.any(w <= 0):
+        raise InputError(f"weights must be {max(n_modes)} or more positive pixel counts")
+    draws = check_integer("draws", draws, 1, 10_000)
+    scale = np.sqrt(w / w.sum())
+    out = []
+    for n in n_samples:
+        n = check_integer("n_samples", n, 2, 10 ** 6)
+        rng = np.random.default_rng([seed, n])
+        acc = np.zeros(len(n_modes))
+        for _ in range(draws):
+            x = rng.standard_normal((n, w.size))
+            x -= x.mean(axis=0)                      # PCA about the temporal mean
+            ev = np.linalg.svd(x * scale, compute_uv=False) ** 2
+            cum = np.cumsum(ev) / ev.sum()
+            acc += [cum[min(m, cum.size) - 1] for m in n_modes]
+        out.append(acc / draws)
+    return np.asarray(out)
+
+
+def implied_sample_count(fraction, n_samples, fractions) -> float:
+    """Sample count at which a decreasing curve ``fractions(n_samples)`` (of
+    :func:`isotropic_mode_fractions`) equals ``fraction``, interpolated in log n; NaN
+    outside the curve's range."""
+    n = np.asarray(n_samples, dtype=float)
+    f = np.asarray(fractions, dtype=float)
+    if not (f.min() <= fraction <= f.max()):
+        return float("nan")
+    order = np.argsort(f)
+    return float(np.exp(np.interp(fraction, f[order], np.log(n[order]))))
