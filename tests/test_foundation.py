@@ -54,7 +54,11 @@ def test_cache_is_keyed_by_content_and_rejects_corrupt_files(tmp_path):
     assert k1 != content_key(a, {"x": 2})
     assert k1 != content_key(a, {"x": 1}, version="other")
     assert cache.get("thing", k1) is None
+    assert not cache.has("thing", k1)
     path = cache.put("thing", k1, {"a": a})
     np.testing.assert_array_equal(cache.get("thing", k1)["a"], a)
+    assert cache.has("thing", k1)
+    assert not cache.has("thing", k1[:20] + "0" * 44)    # same file name, another key
     atomic_write_bytes(path, b"not an npz")
     assert cache.get("thing", k1) is None
+    assert not cache.has("thing", k1)

@@ -178,6 +178,18 @@ class NpzCache:
         except Exception:  # corrupt/truncated file: recompute
             return None
 
+    def has(self, name: str, key: str) -> bool:
+        """True when an entry for ``key`` exists (its stored key is read, not its payload
+        or checksum: a cheap probe; :meth:`get` still validates what it returns)."""
+        path = self._path(name, key)
+        if not path.is_file():
+            return False
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                return str(data["__key__"]) == key
+        except Exception:
+            return False
+
     def put(self, name: str, key: str, arrays: dict) -> Path:
         path = self._path(name, key)
         with atomic_path(path) as tmp:

@@ -49,7 +49,7 @@ from .results import (AOSummary, ContrastSummary, DemoResults, RateCrossover, Se
 from .scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask, figure12_scenarios,
                        figure13_scenarios, predictive_design_for, scenario_sweep_compute)
 from .sensors import wfs_for
-from .sweep import process_pool, resolve_scheduler, run_sweep
+from .sweep import process_pool, resolve_scheduler, run_sweep, scenario_label
 from .validate import DEMO_VALIDATION, ValidationSettings, demo_validation
 
 __all__ = ["DemoSettings", "run_demo", "wavefront_stage", "ao_stage", "contrast_stage",
@@ -180,13 +180,13 @@ def wavefront_stage(out: Path, cfg: Config, s: DemoSettings, cache: str,
         if name == "random":
             extra["random_10_pct"] = float(100 * cum[9])
             extra["random_40_pct"] = float(100 * cum[39])
-            extra["random_implied_samples"] = _isotropic_samples(basis, cum)
+            extra["random_implied_samples"] = _isotropic_samples(basis, cum, cache)
     table = pd.concat(tables, ignore_index=True)
     _csv(table, out / "table1_modes.csv")
     return products, table, WavefrontSummary(total, first3, first8, **extra)
 
 
-def _isotropic_samples(basis, cum) -> dict:
+def _isotropic_samples(basis, cum, cache: str) -> dict:
     """Section 4.4: the number of white samples of 120 equal independent pistons whose
     PCA puts the random series' (and the paper's) variance in the first 10 and 40 modes
     (:func:`yieldao.wavefront.pca.isotropic_mode_fractions`, 10 draws per size from 45 to
@@ -194,7 +194,14 @@ def _isotropic_samples(basis, cum) -> dict:
     pupil = make_luvoir_a_pupil(basis.mask.shape[-1])
     counts = np.bincount(pupil.segment_index[pupil.mask].astype(int))
     sizes = np.unique(np.round(np.geomspace(45, 1000, 14)).astype(int))
-    frac = isotropic_mode_fractions(sizes, counts[counts > 0], (10, 40), draws=10)
+    counts = counts[counts > 0]
+    key = content_key("isotropic_mode_fractions", sizes, counts, 10)
+    store = NpzCache(cache)
+    got = store.get("isotropic", key)
+    if got is None:                          # 2-3 s: cached for the warm rerun
+        got = {"fractions": isotropic_mode_fractions(sizes, counts, (10, 40), draws=10)}
+        store.put("isotropic", key, got)
+    frac = got["fractions"]
     got = {"yieldao_10": cum[9], "yieldao_40": cum[39],
            "paper_10": PAPER["random_10_pct"][0] / 100, "paper_40": PAPER["random_40_pct"][0] / 100}
     return {k: implied_sample_count(v, sizes, frac[:, 0 if k.endswith("10") else 1])
@@ -375,7 +382,7 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
     everything = list(dict.fromkeys(fig13 + base + fig12))
     tasks = [SweepTask(sc, cfg, cache) for sc in everything]
     sweep = dict(scheduler=s.scheduler if jobs is None else jobs.sweep, n_workers=s.n_workers,
-                 progress=progress, desc="contrast scenarios")
+                 progress=progress)
     if jobs is not None and jobs.pool is not None:
         # on the shared pool: each predictive design (one per series and rate, shared by
         # Fig. 12's samplings) first, one job each, beside the scenarios that need none;
@@ -385,14 +392,16 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
         pending = [jobs.submit(predictive_design_for, sc, key[-1], cfg, cache)
                    for key, sc in designs.items()]
         first = [t for t in tasks if t.scenario.controller != "predictive"]
-        done = run_sweep(first, scenario_sweep_compute, Path(cache) / "scenarios", **sweep)
+        done = run_sweep(first, scenario_sweep_compute, Path(cache) / "scenarios",
+                         desc="contrast scenarios (and designs)", **sweep)
         for job in pending:
             job.result()
         done.update(run_sweep([t for t in tasks if t not in done], scenario_sweep_compute,
-                              Path(cache) / "scenarios", **sweep))
+                              Path(cache) / "scenarios", desc="predictive scenarios", **sweep))
         done = {t: done[t] for t in tasks}
     else:
-        done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios", **sweep)
+        done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios",
+                         desc="contrast scenarios", **sweep)
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
     cdir = out / "contrast"
     cdir.mkdir(exist_ok=True)
@@ -639,6 +648,14 @@ def validation_stage(out: Path, cfg: Config, s: DemoSettings, cache: str) -> Val
     return ValidationSummary.from_numbers(numbers)
 
 
+def _scenarios_cached(cfg: Config, s: DemoSettings, mags, cache: str) -> bool:
+    """True when every contrast scenario of the run is in the sweep cache."""
+    base, fig12, fig13 = contrast_scenarios(mags, s)
+    store = NpzCache(Path(cache) / "scenarios")
+    return all(store.has(scenario_label(t), t.cache_key())
+               for t in (SweepTask(sc, cfg, cache) for sc in dict.fromkeys(fig13 + base + fig12)))
+
+
 # ----------------------------------------------------------------------------- main
 def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSettings(),
              progress: bool = True) -> DemoResults:
@@ -646,6 +663,11 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
 
     Returns the typed :class:`~yieldao.pipeline.results.DemoResults` (its flat form,
     :meth:`~yieldao.pipeline.results.DemoResults.to_dict`, is ``results.json``).
+
+    With ``settings.scheduler`` "auto" (default, on a multi-core machine) or "processes"
+    the pieces run on a "spawn" process pool, so a script that calls this must guard its
+    entry point with ``if __name__ == "__main__":`` (Python's rule for spawned workers);
+    ``scheduler="serial"`` needs no guard.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -655,7 +677,10 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         raise InputError("the demo needs a magnitude grid containing -4 and 0")
     t_start = time.perf_counter()
     stages = _Stages(progress)
-    jobs = _Jobs(settings.scheduler, settings.n_workers)
+    # a rerun that finds every contrast scenario cached runs in this process: starting
+    # the pool's workers would cost more than the whole rerun (warm target 10 s)
+    warm = _scenarios_cached(config, settings, mags, cache)
+    jobs = _Jobs("serial" if warm else settings.scheduler, settings.n_workers)
     failed = True
     try:
         # the series (on the pool), then the time-domain check, which depends on no other
