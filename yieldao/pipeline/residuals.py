@@ -12,9 +12,9 @@ version, payload checksum).
 """
 from __future__ import annotations
 
-from .._io import NpzCache, content_key
 import numpy as np
 
+from .._io import NpzCache, content_key
 from ..ao.model import WFSNoiseModel, design_predictive, modal_residuals
 from ..ao.optimize import PredictiveCandidates
 from ..ao.products import (ModalResiduals, best_per_magnitude, residuals_from_arrays,
