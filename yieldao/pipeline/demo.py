@@ -374,13 +374,19 @@ def contrast_scenarios(mags, s: DemoSettings):
     return base, fig12, fig13
 
 
+def _sweep_tasks(cfg: Config, s: DemoSettings, mags, cache: str) -> list:
+    """The contrast sweep's tasks, each scenario once, the random-segment scenarios (40
+    controlled modes, the longest optimisations) first so that a process pool does not
+    end on one long task (the order changes no number)."""
+    base, fig12, fig13 = contrast_scenarios(mags, s)
+    return [SweepTask(sc, cfg, cache) for sc in dict.fromkeys(fig13 + base + fig12)]
+
+
 def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
                    progress: bool = True, jobs: _Jobs | None = None):
     base, fig12, fig13 = contrast_scenarios(mags, s)
-    # the random-segment scenarios (40 controlled modes, the longest optimisations) first,
-    # so that a process pool does not end on one long task (order does not change a number)
-    everything = list(dict.fromkeys(fig13 + base + fig12))
-    tasks = [SweepTask(sc, cfg, cache) for sc in everything]
+    tasks = _sweep_tasks(cfg, s, mags, cache)
+    everything = [t.scenario for t in tasks]
     sweep = dict(scheduler=s.scheduler if jobs is None else jobs.sweep, n_workers=s.n_workers,
                  progress=progress)
     if jobs is not None and jobs.pool is not None:
@@ -650,10 +656,9 @@ def validation_stage(out: Path, cfg: Config, s: DemoSettings, cache: str) -> Val
 
 def _scenarios_cached(cfg: Config, s: DemoSettings, mags, cache: str) -> bool:
     """True when every contrast scenario of the run is in the sweep cache."""
-    base, fig12, fig13 = contrast_scenarios(mags, s)
     store = NpzCache(Path(cache) / "scenarios")
     return all(store.has(scenario_label(t), t.cache_key())
-               for t in (SweepTask(sc, cfg, cache) for sc in dict.fromkeys(fig13 + base + fig12)))
+               for t in _sweep_tasks(cfg, s, mags, cache))
 
 
 # ----------------------------------------------------------------------------- main

@@ -51,7 +51,8 @@ from .sensors import WFS_KINDS, wfs_for
 __all__ = ["ContrastScenario", "SweepTask", "compute_contrast", "write_scenario_yip",
            "series_file_hash", "check_series_grid", "design_grid", "scenario_sweep_compute",
            "CONTROLLERS", "SYNTHETIC_SERIES", "scenario_provenance", "figure12_scenarios",
-           "figure13_scenarios", "PAPER_RATES_HZ", "WFS_NPIX", "predictive_design_for"]
+           "figure13_scenarios", "PAPER_RATES_HZ", "WFS_NPIX", "predictive_design_for",
+           "scenario_series"]
 
 CONTROLLERS = ("open", "integrator", "predictive", "lqg", "bound")
 SYNTHETIC_SERIES = SERIES_NAMES
@@ -158,6 +159,15 @@ def check_series_grid(basis, label: str = "series", pupil=None) -> None:
             "MASK extension equal to it)")
 
 
+def scenario_series(scenario: ContrastScenario, config: Config, cache_dir=None):
+    """(basis, psd) of the scenario's series with every mode it controls or propagates
+    (:func:`yieldao.wavefront.series_modes`, cached by content)."""
+    n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
+    return series_modes(scenario.series, config, seed=scenario.seed,
+                        n_modes=max(config.series.n_modes, n_needed),
+                        rms_scale=scenario.rms_scale, cache_dir=cache_dir)
+
+
 def _sensitivity(scenario: ContrastScenario, basis, config: Config, cache_dir):
     n = basis.modes.shape[-1]
     pupil = make_luvoir_a_pupil(n)
@@ -197,10 +207,7 @@ def compute_contrast(scenario: ContrastScenario, config: Config = Config(),
     per-mode open-loop RMS and the WFS noise ratio to the ideal sensor.
     """
     mags = np.asarray(scenario.magnitudes or config.loop.magnitude_grid(), float)
-    n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
-    basis, psd = series_modes(scenario.series, config, seed=scenario.seed,
-                              n_modes=max(config.series.n_modes, n_needed),
-                              rms_scale=scenario.rms_scale, cache_dir=cache_dir)
+    basis, psd = scenario_series(scenario, config, cache_dir)
     pupil, sens = _sensitivity(scenario, basis, config, cache_dir)
     res_var, rates, ratio = _residual_variances(scenario, basis, psd, config, mags, cache_dir)
     n_ctrl = res_var.shape[1]
@@ -223,10 +230,7 @@ def predictive_design_for(scenario: ContrastScenario, rate_hz: float, config: Co
     it, so that two pool workers never design the same controllers at once."""
     if scenario.controller != "predictive":
         raise InputError(f"scenario {scenario.label()} is not predictive")
-    n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
-    _, psd = series_modes(scenario.series, config, seed=scenario.seed,
-                          n_modes=max(config.series.n_modes, n_needed),
-                          rms_scale=scenario.rms_scale, cache_dir=cache_dir)
+    _, psd = scenario_series(scenario, config, cache_dir)
     n_ctrl = min(scenario.controlled(), psd.n_modes)
     cached_predictive_design(psd.truncate(n_ctrl), float(rate_hz), config.loop, scenario.seed,
                              cache_dir)
@@ -240,10 +244,7 @@ def write_scenario_yip(scenario: ContrastScenario, cmap: ContrastMap, magnitude:
     if i.size == 0:
         raise InputError(f"magnitude {magnitude:g} is not on the map's grid "
                          f"{cmap.magnitudes.tolist()}")
-    n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
-    basis, _ = series_modes(scenario.series, config, seed=scenario.seed,
-                            n_modes=max(config.series.n_modes, n_needed),
-                            rms_scale=scenario.rms_scale, cache_dir=cache_dir)
+    basis, _ = scenario_series(scenario, config, cache_dir)
     pupil, sens = _sensitivity(scenario, basis, config, cache_dir)
     var = np.asarray(cmap.modal_variances_m2)[i[0]]
     model = make_aplc(pupil.transmission, default_apodizer(pupil.n_pixels, config.coronagraph),
