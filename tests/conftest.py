@@ -30,6 +30,18 @@ def pytest_collection_modifyitems(config, items):
 SHARED_GROUPS = {"regression": "contrast"}
 
 
+@pytest.fixture(scope="session", autouse=True)
+def one_blas_thread():
+    """One BLAS thread per test process, as in the package's process pools
+    (:func:`yieldao.pipeline.sweep.one_blas_thread`): the suite's parallelism is its two
+    xdist workers, and OpenBLAS threads on top oversubscribe the cores and spin."""
+    import numpy  # noqa: F401  (load numpy's and scipy's BLAS before limiting them)
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(1):
+        yield
+
+
 @pytest.fixture(scope="session")
 def shared_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("yieldao-cache")

@@ -51,3 +51,39 @@ def test_lqg_acceptable_never_worse_than_integrator_and_catches_line():
 def test_lqg_through_the_api():
     res = modal_residuals(analytic_psd(), MAGS[:2], 1000.0, "lqg")
     assert res.controller == "lqg" and np.all(res.gain_margin >= 2.5)
+
+
+def _riccati_recursion(A, C, Q, R, n_iter=400000, tol=1e-15):
+    """Reference: the plain Riccati recursion from P = Q, run to its fixed point."""
+    P = Q.copy()
+    for _ in range(n_iter):
+        S = C @ P @ C.T + R
+        Pn = A @ P @ A.T - A @ P @ C.T @ np.linalg.solve(S, C @ P @ A.T) + Q
+        if np.max(np.abs(Pn - P)) <= tol * np.max(np.abs(Pn)):
+            return Pn
+        P = Pn
+    return P
+
+
+def test_riccati_doubling_solves_the_filter_riccati_equation():
+    """The doubling fallback equals scipy's QZ solver on a well-conditioned model and the
+    plain recursion's fixed point on a lightly damped line (where the recursion needs
+    ~10^4 steps), and its residual in the Riccati equation is ~0."""
+    from scipy.linalg import solve_discrete_are
+
+    from yieldao.ao.lqg import _riccati_doubling
+    T = 1e-3
+    for r_line, r_var in ((0.95, 0.5), (0.9995, 1e-3)):
+        w = 2 * np.pi * 40.0 * T
+        A = np.zeros((3, 3))
+        A[:2, :2] = [[2 * r_line * np.cos(w), -r_line ** 2], [1.0, 0.0]]
+        A[2, 2] = 0.8
+        C = np.array([[1.0, 0.0, 1.0]])
+        Q = np.diag([1.0, 0.0, 0.3]) + 1e-12 * np.eye(3)
+        R = np.array([[r_var]])
+        P = _riccati_doubling(A, C, Q, R)
+        S = C @ P @ C.T + R
+        resid = A @ P @ A.T - A @ P @ C.T @ np.linalg.solve(S, C @ P @ A.T) + Q - P
+        assert np.max(np.abs(resid)) < 1e-10 * np.max(np.abs(P))
+        np.testing.assert_allclose(P, solve_discrete_are(A.T, C.T, Q, R), rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(P, _riccati_recursion(A, C, Q, R), rtol=1e-8, atol=1e-12)

@@ -247,8 +247,8 @@ def test_cli_writes_residuals_and_figures(tmp_path):
 
 
 def _transfer_integrals_plain(grid, a, b, delay_frames, psd_rows):
-    """transfer_integrals as plain numpy expressions (its reference before the in-place
-    rewrite): the rewrite must reproduce it bit for bit."""
+    """transfer_integrals as plain numpy array expressions (its implementation before the
+    compiled kernel): an independent reference with a different summation order."""
     from yieldao.ao.optimize import _trig
     na, nb = a.shape[1], b.shape[1]
     cos, sin, pr, pi_, q2 = _trig(grid, max(na, nb + 1), delay_frames)
@@ -274,22 +274,43 @@ def _transfer_integrals_plain(grid, a, b, delay_frames, psd_rows):
     return np.concatenate(e_psd, axis=-1), np.concatenate(e_noise)
 
 
-@pytest.mark.parametrize("rate, delay", [(1000.0, 1.0), (100.0, 0.4)])
-def test_transfer_integrals_bit_identical_to_plain_expressions(rate, delay):
+@pytest.mark.parametrize("rate, delay, orders", [(1000.0, 1.0, (2, 2)), (100.0, 0.4, (2, 2)),
+                                                 (400.0, 1.0, (0, 1)), (400.0, 2.3, (3, 1))])
+def test_compiled_transfer_integrals_equal_plain_expressions(rate, delay, orders):
+    """The compiled kernel equals the numpy expressions to rounding (1e-12; its sums run in
+    another order), for both output forms, open loops and other controller orders; and a
+    controller's integrals do not depend on its place in the batch, bit for bit (the
+    kernel's SIMD lanes are independent controllers)."""
+    p, q = orders
     psd = analytic_psd()
     grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, rate)
     rng = np.random.default_rng(5)
-    th = rng.uniform([0, -1, -1, -1, -1], 1, (300, 5))     # p = q = 2, 300 = 2 chunks + 44
-    th[:7] = 0.0                                            # open loops
-    th[:7, 3] = 1.0
+    th = rng.uniform(np.r_[0.0, -np.ones(p + q)], 1, (600, p + 1 + q))  # 2 blocks + 88
+    th[:7] = 0.0                                                        # open loops
+    th[:7, p + 1] = 1.0
     rows = rng.integers(0, psd.n_modes, th.shape[0])
+    a, b = th[:, :p + 1], th[:, p + 1:]
     for r in (rows, None):
-        got = transfer_integrals(grid, th[:, :3], th[:, 3:], delay, psd_rows=r)
-        ref = _transfer_integrals_plain(grid, th[:, :3], th[:, 3:], delay, r)
+        got = transfer_integrals(grid, a, b, delay, psd_rows=r)
+        ref = _transfer_integrals_plain(grid, a, b, delay, r)
         fin = np.isfinite(ref[1])
-        assert np.array_equal(got[1][fin], ref[1][fin])
-        assert np.array_equal(got[0][..., fin], ref[0][..., fin])
+        assert fin.sum() > 100
+        np.testing.assert_allclose(got[1][fin], ref[1][fin], rtol=1e-12, atol=0)
+        np.testing.assert_allclose(got[0][..., fin], ref[0][..., fin], rtol=1e-12, atol=0)
         assert np.all(np.isinf(got[1][~fin]))
+        assert np.all(got[1][:7] == 0.0)                    # open loop: no noise, |H| = 1
+        ol = grid.open_loop_variance_m2
+        np.testing.assert_allclose(got[0][:7] if r is not None else got[0][:, :7],
+                                   ol[r[:7]] if r is not None else ol[:, None] * np.ones(7),
+                                   rtol=1e-12)
+    perm = rng.permutation(th.shape[0])
+    ep, en = transfer_integrals(grid, a, b, delay, psd_rows=rows)
+    ep_p, en_p = transfer_integrals(grid, a[perm], b[perm], delay, psd_rows=rows[perm])
+    assert np.array_equal(ep_p, ep[perm]) and np.array_equal(en_p, en[perm])
+    with pytest.raises(InputError, match="psd_rows"):
+        transfer_integrals(grid, a, b, delay, psd_rows=rows[:-1])
+    with pytest.raises(InputError, match="psd_rows"):
+        transfer_integrals(grid, a, b, delay, psd_rows=rows + psd.n_modes)
 
 
 def test_wide_box_pole_zero_search_option_is_never_worse_and_acceptable():

@@ -25,6 +25,39 @@ def test_concave_envelope_is_above_points_with_decreasing_slopes():
     assert val[v[-1]] == val.max()
 
 
+def _envelope_python(c, v):
+    """Reference: the monotone chain as a plain Python loop (concave_envelope before it
+    was compiled)."""
+    hull, pc, pv = [], [0.0], [0.0]
+    for k in range(c.size):
+        if v[k] <= (pv[-1] if hull else 0.0):
+            continue
+        while hull and (pv[-1] - pv[-2]) * (c[k] - pc[-2]) <= (v[k] - pv[-2]) * (pc[-1] - pc[-2]):
+            hull.pop()
+            pc.pop()
+            pv.pop()
+        hull.append(k)
+        pc.append(c[k])
+        pv.append(v[k])
+    return np.asarray(hull, dtype=np.int64)
+
+
+def test_compiled_envelope_equals_the_python_monotone_chain():
+    """Same vertices as the Python loop on random, collinear, tied and all-zero curves."""
+    rng = np.random.default_rng(4)
+    cases = []
+    for n in (1, 2, 3, 17, 200):
+        cost = np.cumsum(rng.uniform(0.1, 1.0, n)) + 5.0
+        cases.append((cost, np.maximum.accumulate(rng.uniform(0, 1, n) ** 3)))
+        cases.append((cost, np.round(np.maximum.accumulate(rng.uniform(0, 1, n)), 1)))  # ties
+    line = np.arange(1.0, 11.0)
+    cases += [(line, 0.5 * line), (line, np.zeros(10)), (line, np.minimum(line, 4.0))]
+    for cost, val in cases:
+        got = concave_envelope(cost, val)
+        assert got.dtype == np.int64
+        np.testing.assert_array_equal(got, _envelope_python(cost, val))
+
+
 def test_allocation_respects_budget_and_per_star_caps():
     cc = smooth_curves(40, points=120)
     budget = 60 * SECONDS_PER_DAY

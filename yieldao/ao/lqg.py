@@ -113,17 +113,37 @@ def fit_disturbance_model(freq_hz, psd_m2_per_hz, period_s, max_lines: int = 3,
     return A, np.array([c]), Q
 
 
-def _riccati_iteration(A, C, Q, R, n_iter: int = 20000, tol: float = 1e-12):
-    """Prior covariance by iterating the Riccati recursion (fallback when the QZ-based
-    solver reports an ill-conditioned pencil, e.g. for very lightly damped lines)."""
-    P = Q.copy()
+def _riccati_doubling(A, C, Q, R, n_iter: int = 64, tol: float = 1e-13):
+    """Prior covariance ``P = A P A^T - A P C^T (C P C^T + R)^-1 C P A^T + Q`` by the
+    structure-preserving doubling algorithm (SDA; Chu, Fan & Lin 2005), the fallback when
+    the QZ-based solver reports an ill-conditioned pencil (e.g. for very lightly damped
+    lines).
+
+    Written for the control-form equation in ``F = A^T``, ``G = C^T R^-1 C``, ``H = Q``:
+    ``F_{k+1} = F_k W^-1 F_k``, ``G_{k+1} = G_k + F_k W^-1 G_k F_k^T``,
+    ``H_{k+1} = H_k + F_k^T H_k W^-1 F_k`` with ``W = I + G_k H_k``. ``H_k`` is the
+    Riccati recursion's iterate ``2^k`` (started from 0), so it converges quadratically
+    where the recursion converges linearly (a line of damping ``r`` needs ~1 / (1 - r)
+    recursion steps, 20000 or more: the recursion it replaces cost ~0.6 s per mode).
+    Returns None if it does not converge to a finite matrix.
+    """
+    F = np.array(A.T, dtype=float)
+    G = C.T @ np.linalg.solve(R, C)
+    H = np.array(Q, dtype=float)
+    eye = np.eye(F.shape[0])
     for _ in range(n_iter):
-        S = C @ P @ C.T + R
-        Pn = A @ P @ A.T - A @ P @ C.T @ np.linalg.solve(S, C @ P @ A.T) + Q
-        if np.max(np.abs(Pn - P)) <= tol * max(np.max(np.abs(Pn)), 1e-300):
-            return Pn
-        P = Pn
-    return P if np.all(np.isfinite(P)) else None
+        W = eye + G @ H
+        WF = np.linalg.solve(W, F)                       # W^-1 F
+        WG = np.linalg.solve(W, G)                       # W^-1 G
+        Hn = H + F.T @ H @ WF
+        G = G + F @ WG @ F.T
+        F = F @ WF
+        if not np.all(np.isfinite(Hn)):
+            return None
+        if np.max(np.abs(Hn - H)) <= tol * max(np.max(np.abs(Hn)), 1e-300):
+            return Hn
+        H = Hn
+    return None
 
 
 def kalman_controller(A, C, Q, r_var: float, delay_frames: float = 1.0):
@@ -140,7 +160,7 @@ def kalman_controller(A, C, Q, r_var: float, delay_frames: float = 1.0):
     try:
         P = solve_discrete_are(A.T, C.T, qs, rr)
     except (ValueError, np.linalg.LinAlgError):
-        P = _riccati_iteration(A, C, qs, rr)
+        P = _riccati_doubling(A, C, qs, rr)
     if P is None or not np.all(np.isfinite(P)):
         return None
     L = P @ C.T @ np.linalg.inv(C @ P @ C.T + rr)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .._jit import compiled
 from ..defaults import LoopParams
 from ..errors import InputError, check_choice, check_finite, check_positive
 from .stability import acceptable
@@ -206,13 +207,103 @@ def _trig(grid: EvaluationGrid, n: int, delay_frames: float):
     return cache[key]
 
 
+#: Controllers per block of the compiled kernel (its scratch rows stay in L1/L2 cache).
+_KERNEL_BLOCK = 256
+
+
+@compiled
+def _integrals_kernel(a_t, b_t, cos, sin, pr, pi_, q2, pw_t, rows, wn, e_psd, e_noise):
+    """Compiled core of :func:`transfer_integrals` (numba, no fast-math).
+
+    Loops frequency-outer, controller-inner over blocks of ``_KERNEL_BLOCK`` controllers,
+    so every inner loop runs over independent controllers (SIMD lanes, no branch) and each
+    sum is accumulated in increasing frequency (and coefficient index): the same order
+    whatever the CPU's vector width, so the result is the same bit for bit on every
+    machine. ``a_t`` (p + 1, n), ``b_t`` (q, n) are the coefficients transposed; ``pw_t``
+    (n_freq, n_rows) the weighted PSDs; ``rows`` (n,) the PSD row of each controller, or
+    (0,) for every row (then ``e_psd`` is (n_rows, n), else (1, n)). Open loops are the
+    caller's (their ``B + P A = B`` may vanish).
+    """
+    na, n = a_t.shape
+    nb = b_t.shape[0]
+    nf = cos.shape[1]
+    n_rows = pw_t.shape[1]
+    every = rows.shape[0] == 0
+    blk = _KERNEL_BLOCK
+    ar = np.empty(blk)
+    si = np.empty(blk)
+    br = np.empty(blk)
+    bi = np.empty(blk)
+    h2 = np.empty(blk)
+    pg = np.empty(blk)
+    sp = np.empty((n_rows if every else 0, blk))   # sums per row (every row)
+    s1 = np.empty(blk)                               # sums on each controller's row
+    sn = np.empty(blk)
+    for s in range(0, n, blk):
+        m = min(blk, n - s)
+        sp[:, :] = 0.0
+        s1[:] = 0.0
+        sn[:] = 0.0
+        for f in range(nf):
+            ar[:m] = 0.0
+            si[:m] = 0.0
+            br[:m] = 0.0
+            bi[:m] = 0.0
+            for j in range(na):
+                cj = cos[j, f]
+                sj = sin[j, f]
+                aj = a_t[j, s:s + m]
+                for c in range(m):
+                    ar[c] += aj[c] * cj
+                    si[c] += aj[c] * sj
+            for j in range(nb):
+                cj = cos[j + 1, f]
+                sj = sin[j + 1, f]
+                bj = b_t[j, s:s + m]
+                for c in range(m):
+                    br[c] += bj[c] * cj
+                    bi[c] += bj[c] * sj
+            prf = pr[f]
+            pif = pi_[f]
+            q2f = q2[f]
+            wnf = wn[f]
+            for c in range(m):
+                # |H|^2 = |B|^2 / |B + P A|^2, |H_N|^2 = |A|^2 |Q|^2 / |B + P A|^2 with
+                # Re B = 1 - br, Im B = bi, Re A = ar, Im A = -si
+                b_r = 1.0 - br[c]
+                cr = b_r + prf * ar[c] + pif * si[c]
+                ci = bi[c] - prf * si[c] + pif * ar[c]
+                inv = 1.0 / (cr * cr + ci * ci)
+                h2[c] = (b_r * b_r + bi[c] * bi[c]) * inv
+                sn[c] += (ar[c] * ar[c] + si[c] * si[c]) * q2f * inv * wnf
+            if every:
+                for r in range(n_rows):
+                    pwr = pw_t[f, r]
+                    for c in range(m):
+                        sp[r, c] += h2[c] * pwr
+            else:
+                pwf = pw_t[f]
+                for c in range(m):
+                    pg[c] = pwf[rows[s + c]]
+                for c in range(m):
+                    s1[c] += h2[c] * pg[c]
+        e_noise[s:s + m] = sn[:m]
+        if every:
+            e_psd[:, s:s + m] = sp[:, :m]
+        else:
+            e_psd[0, s:s + m] = s1[:m]
+
+
 def transfer_integrals(grid: EvaluationGrid, a, b, delay_frames: float = 1.0,
-                       psd_rows=None, chunk: int = 128):
+                       psd_rows=None):
     """``E_psd = int |H|^2 PSD df`` and ``E_noise = int |H_N|^2 df`` for controllers (a, b).
 
     Same loop model as :func:`yieldao.ao.transfer.loop_transfer_functions`, written in
     real arithmetic (``|H|^2 = |B|^2 / |B + P A|^2``, ``|H_N|^2 = |A|^2 |Q|^2 / |B + P A|^2``)
-    for speed. Controllers with all ``a = 0`` are the open loop (``|H| = 1``, ``H_N = 0``).
+    in a compiled loop (:func:`_integrals_kernel`, numba: ~5x faster than the same
+    expressions as numpy array operations, which ``tests/test_ao_optimize.py`` keeps as
+    its reference). Controllers with all ``a = 0`` are the open loop (``|H| = 1``,
+    ``H_N = 0``).
 
     Parameters
     ----------
@@ -230,60 +321,41 @@ def transfer_integrals(grid: EvaluationGrid, a, b, delay_frames: float = 1.0,
     b = np.atleast_2d(np.asarray(b, dtype=float))
     n, na, nb = a.shape[0], a.shape[1], b.shape[1]
     cos, sin, pr, pi_, q2 = _trig(grid, max(na, nb + 1), delay_frames)
-    pw = grid.psd_m2_per_hz * grid.weight_hz
-    wn = grid.noise_weight_hz
-    e_psd = np.empty((n,) if psd_rows is not None else (pw.shape[0], n))
+    pw_t = _weighted_psd_t(grid)
+    n_rows = pw_t.shape[1]
+    if psd_rows is None:
+        rows = np.zeros(0, dtype=np.int64)
+        e_psd = np.empty((n_rows, n))
+    else:
+        rows = np.ascontiguousarray(psd_rows, dtype=np.int64)
+        if rows.shape != (n,) or (n and (rows.min() < 0 or rows.max() >= n_rows)):
+            raise InputError(f"psd_rows must be ({n},) indices in [0, {n_rows}), got "
+                             f"shape {rows.shape}")
+        e_psd = np.empty((1, n))
     e_noise = np.empty(n)
-    open_ = np.all(a == 0, axis=1)
-    rows = None if psd_rows is None else np.asarray(psd_rows)
-    cos_a, sin_a, cos_b, sin_b = cos[:na], sin[:na], cos[1:nb + 1], sin[1:nb + 1]
-    # three scratch arrays reused by every chunk, no temporaries (~1.3x faster). With
-    # ``si = a @ sin = -ai`` every product and sum below is the same IEEE operation on the
-    # same operands as the plain expressions in the comments (x - (-y) = x + y,
-    # x (-y) = -(x y) and (-y)^2 = y^2 exactly), so the result is bit-identical.
-    t1 = np.empty((min(chunk, n), cos.shape[1]))
-    t2 = np.empty_like(t1)
-    t3 = np.empty_like(t1)
-    for s in range(0, n, chunk):
-        sl = slice(s, s + chunk)
-        m = min(chunk, n - s)
-        u1, u2, cr = t1[:m], t2[:m], t3[:m]
-        ar = a[sl] @ cos_a                             # ar = a @ cos
-        si = a[sl] @ sin_a                             # ai = -si
-        br = b[sl] @ cos_b
-        np.subtract(1.0, br, out=br)                   # br = 1 - b @ cos
-        bi = b[sl] @ sin_b                             # bi = b @ sin
-        np.multiply(pr, ar, out=cr)                    # cr = br + pr ar - pi ai
-        np.add(br, cr, out=cr)
-        np.add(cr, np.multiply(pi_, si, out=u1), out=cr)
-        ci = np.multiply(pr, si, out=u2)               # ci = bi + pr ai + pi ar
-        np.subtract(bi, ci, out=ci)
-        np.add(ci, np.multiply(pi_, ar, out=u1), out=ci)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = np.multiply(cr, cr, out=cr)          # inv = 1 / (cr^2 + ci^2)
-            np.add(inv, np.multiply(ci, ci, out=u1), out=inv)
-            np.divide(1.0, inv, out=inv)
-            h2 = np.multiply(br, br, out=br)           # h2 = (br^2 + bi^2) inv
-            np.add(h2, np.multiply(bi, bi, out=u1), out=h2)
-            np.multiply(h2, inv, out=h2)
-            hn2 = np.multiply(ar, ar, out=ar)          # hn2 = (ar^2 + ai^2) q2 inv
-            np.add(hn2, np.multiply(si, si, out=u1), out=hn2)
-            np.multiply(hn2, q2, out=hn2)
-            np.multiply(hn2, inv, out=hn2)
-        op = open_[sl]
-        if op.any():
-            h2[op] = 1.0
-            hn2[op] = 0.0
-        if rows is not None:
-            e_psd[sl] = np.einsum("cf,cf->c", h2, pw[rows[sl]])
-        else:
-            e_psd[:, sl] = pw @ h2.T
-        e_noise[sl] = hn2 @ wn
+    if n:
+        _integrals_kernel(np.ascontiguousarray(a.T), np.ascontiguousarray(b.T), cos, sin,
+                          pr, pi_, q2, pw_t, rows, grid.noise_weight_hz, e_psd, e_noise)
+    open_ = np.all(a == 0, axis=1)              # open loop: |H| = 1, H_N = 0
+    if open_.any():
+        ol = grid.open_loop_variance_m2
+        e_psd[:, open_] = ol[rows[open_]] if psd_rows is not None else ol[:, None]
+        e_noise[open_] = 0.0
+    if psd_rows is not None:
+        e_psd = e_psd[0]
     bad = ~np.isfinite(e_noise)
     e_noise[bad] = np.inf
     e_psd[..., bad] = np.inf
     e_psd[~np.isfinite(e_psd)] = np.inf
     return e_psd, e_noise
+
+
+def _weighted_psd_t(grid: EvaluationGrid) -> np.ndarray:
+    """``(PSD * trapezoid weights).T`` (n_freq, n_modes), C-contiguous, cached on the grid."""
+    cache = grid.__dict__
+    if "_pw_t" not in cache:
+        cache["_pw_t"] = np.ascontiguousarray((grid.psd_m2_per_hz * grid.weight_hz).T)
+    return cache["_pw_t"]
 
 
 def max_integrator_gain(period_s, loop: LoopParams = LoopParams(), g_limit: float = 2.0,

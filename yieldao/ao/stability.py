@@ -35,15 +35,19 @@ from functools import lru_cache
 
 import numpy as np
 
+from .._jit import compiled
 from ..errors import InputError, UnstableControllerError, check_finite, check_positive
 from .transfer import _plant, _zpowers, open_loop
 
 __all__ = ["margins_from_response", "loop_margins", "closed_loop_poles", "is_stable",
            "StabilityReport", "check_controller", "require_stable", "margin_grid",
-           "acceptable"]
+           "acceptable", "characteristic_coefficients"]
 
 #: Poles with modulus above this are counted as unstable (numerical tolerance).
 _POLE_TOLERANCE = 1.0 - 1e-9
+#: A phase within this of -180 deg (mod 360) [rad] at the last frequency of the margin grid
+#: counts as a phase crossing (see margins_from_response).
+_END_PHASE_TOLERANCE = 1e-9
 
 
 def margin_grid(period_s: float, n: int = 256) -> np.ndarray:
@@ -73,7 +77,13 @@ def margins_from_response(freq_hz, response):
     Notes
     -----
     Crossings are located by sign changes between grid points and refined by linear
-    interpolation (in log f, unwrapped phase and log |L|).
+    interpolation (in log f, unwrapped phase and log |L|). A phase within
+    ``_END_PHASE_TOLERANCE`` of -180 deg (mod 360) at the **last** frequency is a phase
+    crossing as well: on :func:`margin_grid` that is the loop's Nyquist frequency, where the
+    Nyquist contour of a real-coefficient loop meets the real axis (``L(1/2T)`` is real with
+    an integer delay). Before this rule (issue 14, found by the compiled margin test) the
+    -180 deg touch at Nyquist counted only when rounding put the phase a hair below it, so
+    some controllers with ``1 / |L(1/2T)| < GM_min`` passed.
     """
     f = np.asarray(freq_hz, dtype=float)
     L = np.asarray(response)
@@ -102,6 +112,16 @@ def margins_from_response(freq_hz, response):
     t_gm = np.take_along_axis(t, i_gm[..., None], -1)[..., 0]
     f_pc = np.where(np.isfinite(gm), np.exp(logf[i_gm] + t_gm * (logf[i_gm + 1] - logf[i_gm])),
                     np.nan)
+    # a phase of -180 deg at the last frequency is a crossing too: on margin_grid that is
+    # the loop's Nyquist frequency, where a real-coefficient loop's Nyquist contour meets
+    # the real axis (with an integer delay, e.g. one frame, L(1/2T) is real), and whether
+    # rounding puts the phase a hair above or below -180 deg must not decide the margin
+    with np.errstate(invalid="ignore", over="ignore"):
+        touch = np.abs(np.mod(ph[..., -1], 2 * np.pi) - np.pi) < _END_PHASE_TOLERANCE
+        gm_end = np.where(touch, np.exp(-logm[..., -1]), np.inf)
+    use_end = gm_end < gm
+    gm = np.where(use_end, gm_end, gm)
+    f_pc = np.where(use_end, f[-1], f_pc)
     # gain crossovers: log|L| changes sign
     s = np.sign(logm)
     gc = (s[..., 1:] != s[..., :-1]) & np.isfinite(logm[..., 1:]) & np.isfinite(logm[..., :-1])
@@ -144,26 +164,8 @@ def closed_loop_poles(a, b, delay_frames: float = 1.0) -> np.ndarray:
     (..., K) complex
         Roots of ``B(w) + P(w) A(w)`` in ``z = 1 / w`` (K = degree of that polynomial).
     """
-    a = check_finite("a", np.asarray(a, dtype=float))
-    b = check_finite("b", np.asarray(b, dtype=float))
-    if not np.isfinite(delay_frames) or delay_frames < 0:
-        raise InputError(f"delay_frames = {delay_frames!r} must be finite and >= 0")
-    n = int(np.floor(delay_frames))
-    phi = float(delay_frames - n)
-    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
-    a = np.broadcast_to(a, shape + a.shape[-1:])
-    b = np.broadcast_to(b, shape + b.shape[-1:])
-    deg = max(b.shape[-1], a.shape[-1] - 1 + n + 2)
-    c = np.zeros(shape + (deg + 1,))          # coefficients of w^0..w^deg
-    c[..., 0] = 1.0
-    c[..., 1:b.shape[-1] + 1] -= b
-    c[..., n + 1:n + 1 + a.shape[-1]] += (1 - phi) * a
-    if phi > 0:
-        c[..., n + 2:n + 2 + a.shape[-1]] += phi * a
-    # trim trailing all-zero columns (e.g. phi = 0)
-    while deg > 1 and np.all(c[..., deg] == 0):
-        deg -= 1
-    c = c[..., :deg + 1]
+    c = characteristic_coefficients(a, b, delay_frames)
+    shape, deg = c.shape[:-1], c.shape[-1] - 1
     # z^deg * poly(1/z) = sum_k c_k z^(deg-k): companion matrix of the monic polynomial
     comp = np.zeros(shape + (deg, deg))
     comp[..., 0, :] = -c[..., 1:]
@@ -230,107 +232,188 @@ def _margin_factors(period_s: float, delay_frames: float, n_freq: int, n_z: int)
     return zr, zi, full
 
 
-def _open_loop_on_margin_grid(period_s, a, b, delay_frames, n_freq):
-    """``open_loop(margin_grid(period_s, n_freq), period_s, a, b, delay_frames)`` for 2-D
-    ``a`` (n, p+1), ``b`` (n, q), with the frequency factors of :func:`_margin_factors`:
-    the same operations on the same arrays, hence bit-identical."""
-    check_positive("period_s", period_s)
-    if not np.isfinite(delay_frames) or delay_frames < 0:
-        raise InputError(f"delay_frames = {delay_frames!r} must be finite and >= 0")
+def characteristic_coefficients(a, b, delay_frames: float = 1.0) -> np.ndarray:
+    """Coefficients ``c_0 = 1, c_1 .. c_K`` of ``B(w) + P(w) A(w)`` in ``w = z^-1`` (module
+    notes; trailing columns that are zero for every controller trimmed): the closed-loop
+    poles are the roots of ``sum_k c_k z^(K - k)``."""
     a = check_finite("a", np.asarray(a, dtype=float))
     b = check_finite("b", np.asarray(b, dtype=float))
-    na, nb = a.shape[-1], b.shape[-1]
-    if na < 1:
-        raise InputError(f"a must have a trailing axis of length p + 1 >= 1, got {a.shape}")
-    zr, zi, full = _margin_factors(float(period_s), float(delay_frames), int(n_freq),
-                                   max(na, nb + 1))
-    num = (a @ zr[:na]) + 1j * (a @ zi[:na])
-    den = (1.0 - (b @ zr[1:nb + 1]) - 1j * (b @ zi[1:nb + 1])) if nb else np.ones_like(num)
-    den = np.broadcast_to(den, np.broadcast_shapes(den.shape, num.shape))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        h = num / den
-    return h * full
+    if not np.isfinite(delay_frames) or delay_frames < 0:
+        raise InputError(f"delay_frames = {delay_frames!r} must be finite and >= 0")
+    n = int(np.floor(delay_frames))
+    phi = float(delay_frames - n)
+    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
+    a = np.broadcast_to(a, shape + a.shape[-1:])
+    b = np.broadcast_to(b, shape + b.shape[-1:])
+    deg = max(b.shape[-1], a.shape[-1] - 1 + n + 2)
+    c = np.zeros(shape + (deg + 1,))          # coefficients of w^0..w^deg
+    c[..., 0] = 1.0
+    c[..., 1:b.shape[-1] + 1] -= b
+    c[..., n + 1:n + 1 + a.shape[-1]] += (1 - phi) * a
+    if phi > 0:
+        c[..., n + 2:n + 2 + a.shape[-1]] += phi * a
+    # trim trailing all-zero columns (e.g. phi = 0)
+    while deg > 1 and np.all(c[..., deg] == 0):
+        deg -= 1
+    return c[..., :deg + 1]
 
 
-def _unwrap_last(p):
-    """``np.unwrap(p, axis=-1)`` for 2-D ``p``, evaluating the modulo only where a jump is
-    corrected (``|dp| >= pi`` or NaN): the same operations on the same values as numpy's
-    implementation, hence bit-identical."""
-    dd = np.diff(p, axis=-1)
-    period = 2 * np.pi
-    interval_high = period / 2
-    interval_low = -interval_high
-    discont = period / 2
-    ph_correct = np.zeros_like(dd)
-    r, c = np.nonzero(~(np.abs(dd) < discont))
-    if r.size:
-        x = dd[r, c]
-        ddmod = np.mod(x - interval_low, period) + interval_low
-        ddmod = np.where((ddmod == interval_low) & (x > 0), interval_high, ddmod)
-        ph_correct[r, c] = ddmod - x
-    up = np.array(p, copy=True, dtype=np.result_type(dd, period))
-    up[:, 1:] = p[:, 1:] + ph_correct.cumsum(-1)
-    return up
+@compiled
+def _schur_cohn_kernel(c, radius, ok):
+    """``ok[i]``: every root of ``sum_k c[i, k] z^(K - k)`` has modulus < ``radius``.
+
+    Schur-Cohn recursion on the polynomial with roots scaled by ``1 / radius``
+    (coefficients ``c_k radius^-k``): it is stable iff each reduction's reflection
+    coefficient ``a_n / a_0`` has modulus < 1. No eigenvalues: ~100x faster than the
+    companion matrices of :func:`closed_loop_poles`, with which it agrees except for a pole
+    within rounding of ``radius``.
+    """
+    n, m = c.shape
+    work = np.empty(m)
+    nxt = np.empty(m)
+    for i in range(n):
+        scale = 1.0
+        for k in range(m):
+            work[k] = c[i, k] * scale
+            scale /= radius
+        deg = m - 1
+        stable = True
+        while deg > 0:
+            if work[0] == 0.0:
+                stable = False
+                break
+            r = work[deg] / work[0]
+            if not (abs(r) < 1.0):
+                stable = False
+                break
+            inv = 1.0 / (1.0 - r * r)
+            for k in range(deg):
+                nxt[k] = (work[k] - r * work[deg - k]) * inv
+            for k in range(deg):
+                work[k] = nxt[k]
+            deg -= 1
+        ok[i] = stable
 
 
-def _margins_acceptable(response, min_gain_margin, min_phase_margin_deg):
-    """``(gm >= min_gain_margin) & (pm >= min_phase_margin_deg)`` for the margins of
-    :func:`margins_from_response` of a 2-D ``response`` (n, n_freq), without the crossing
-    frequencies: the smallest margin over the crossings passes a threshold iff every
-    crossing does (a NaN margin fails both ways), so only the crossings are evaluated --
-    with the same operations on the same values, hence the identical boolean."""
-    L = response
-    zero = np.all(L == 0, axis=-1)
-    if zero.any():
-        L = np.where(zero[..., None], 1e-300, L)
-    with np.errstate(divide="ignore"):
-        logm = np.log(np.abs(L))
-    ph = _unwrap_last(np.angle(L))
-    ok = np.ones(L.shape[0], dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        # phase crossings: (ph + pi) / 2pi crosses an integer; GM = 1 / |L| there
-        k = np.floor((ph + np.pi) / (2 * np.pi))
-        r, c = np.nonzero(k[:, 1:] != k[:, :-1])
-        if r.size:
-            k0, k1 = k[r, c], k[r, c + 1]
-            target = np.where(k1 > k0, k1, k0) * 2 * np.pi - np.pi
-            p0, d = ph[r, c], ph[r, c + 1] - ph[r, c]
-            t = np.clip(np.where(d != 0, (target - p0) / d, 0.5), 0, 1)
-            m0 = logm[r, c]
-            logm_pc = m0 + t * (logm[r, c + 1] - m0)
-            ok[r[~(np.exp(-logm_pc) >= min_gain_margin)]] = False
-        # gain crossovers: log|L| changes sign; PM = 180 + arg L there
-        s = np.sign(logm)
-        fin = np.isfinite(logm)
-        r, c = np.nonzero((s[:, 1:] != s[:, :-1]) & fin[:, 1:] & fin[:, :-1])
-        if r.size:
-            m0 = logm[r, c]
-            dl = logm[r, c + 1] - m0
-            u = np.clip(np.where(dl != 0, -m0 / dl, 0.5), 0, 1)
-            p0 = ph[r, c]
-            ph_gc = p0 + u * (ph[r, c + 1] - p0)
-            pm = np.degrees(np.angle(-np.exp(1j * ph_gc)))
-            ok[r[~(pm >= min_phase_margin_deg)]] = False
-    return ok | zero
+@compiled
+def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase_margin_deg,
+                    ok):
+    """Compiled margin test of :func:`acceptable` (numba, no fast-math), per controller.
+
+    For each controller ``(a[c], b[c])`` it evaluates the open loop
+    ``L = A / B * H_WFS H_tau H_DAC`` on :func:`margin_grid` (``z^-k`` given as ``zr + i zi``),
+    unwraps its phase as ``np.unwrap`` does, and sets ``ok[c] = False`` at the first phase
+    crossing (-180 deg mod 360) with ``1 / |L| < min_gain_margin`` or gain crossover
+    (``|L| = 1``) with ``180 + arg L < min_phase_margin_deg`` -- both located and
+    interpolated as in :func:`margins_from_response` (log f, unwrapped phase, log |L|;
+    -180 deg at the last frequency counts). The smallest margin passes a threshold iff every
+    crossing does, and a NaN fails both. A controller with ``L = 0`` everywhere (open loop)
+    passes.
+    """
+    n, na = a.shape
+    nb = b.shape[1]
+    nf = zr.shape[1]
+    two_pi = 2.0 * np.pi
+    to_deg = 180.0 / np.pi
+    end_tol = _END_PHASE_TOLERANCE
+    for c in range(n):
+        ok[c] = True
+        zero = True
+        for j in range(na):
+            if a[c, j] != 0.0:
+                zero = False
+        if zero:
+            continue
+        m_prev = 0.0
+        ph_prev = 0.0
+        ang_prev = 0.0
+        cum = 0.0
+        for f in range(nf):
+            nr = 0.0
+            ni = 0.0
+            for j in range(na):
+                nr += a[c, j] * zr[j, f]
+                ni += a[c, j] * zi[j, f]
+            dr = 0.0
+            di = 0.0
+            for j in range(nb):
+                dr += b[c, j] * zr[j + 1, f]
+                di += b[c, j] * zi[j + 1, f]
+            h = complex(nr, ni) / complex(1.0 - dr, -di)
+            L = h * complex(plant_re[f], plant_im[f])
+            logm = np.log(np.hypot(L.real, L.imag))
+            ang = np.arctan2(L.imag, L.real)
+            if f == 0:
+                ph = ang
+            else:
+                dd = ang - ang_prev
+                if not (abs(dd) < np.pi):           # np.unwrap's correction
+                    ddmod = (dd + np.pi) % two_pi - np.pi
+                    if ddmod == -np.pi and dd > 0:
+                        ddmod = np.pi
+                    cum += ddmod - dd
+                ph = ang + cum
+                # phase crossing: (ph + pi) / 2 pi crosses an integer; GM = 1 / |L| there
+                k0 = np.floor((ph_prev + np.pi) / two_pi)
+                k1 = np.floor((ph + np.pi) / two_pi)
+                d = ph - ph_prev
+                if k1 != k0:
+                    target = (k1 if k1 > k0 else k0) * two_pi - np.pi
+                    t = (target - ph_prev) / d if d != 0 else 0.5
+                    t = min(max(t, 0.0), 1.0)
+                    if not (np.exp(-(m_prev + t * (logm - m_prev))) >= min_gain_margin):
+                        ok[c] = False
+                        break
+                # gain crossover: log |L| changes sign; PM = 180 + arg L there
+                if np.isfinite(logm) and np.isfinite(m_prev) and \
+                        np.sign(logm) != np.sign(m_prev):
+                    dl = logm - m_prev
+                    u = -m_prev / dl if dl != 0 else 0.5
+                    u = min(max(u, 0.0), 1.0)
+                    ph_gc = ph_prev + u * d
+                    pm = np.arctan2(-np.sin(ph_gc), -np.cos(ph_gc)) * to_deg
+                    if not (pm >= min_phase_margin_deg):
+                        ok[c] = False
+                        break
+            if f == nf - 1 and abs(ph % two_pi - np.pi) < end_tol and \
+                    not (np.exp(-logm) >= min_gain_margin):
+                ok[c] = False                   # -180 deg at the last frequency
+            m_prev = logm
+            ph_prev = ph
+            ang_prev = ang
 
 
 def acceptable(period_s, a, b, delay_frames: float = 1.0, min_gain_margin: float = 2.5,
                min_phase_margin_deg: float = 45.0, n_freq: int = 256) -> np.ndarray:
     """Boolean mask of :attr:`StabilityReport.acceptable` (:func:`check_controller`), fast.
 
-    The margins are computed only for the controllers that pass the (cheap) sampled-data
-    pole test, with the cached frequency factors of the margin grid, and only as the two
-    threshold tests (no crossing frequencies): the result is identical to
-    ``check_controller(...).acceptable`` (``tests/test_ao_stability.py``).
-    ``a``: (n, p+1), ``b``: (n, q).
+    The sampled-data pole test is a compiled Schur-Cohn recursion
+    (:func:`_schur_cohn_kernel`), and the margins are tested only for the controllers that
+    pass it, in a compiled loop (:func:`_margins_kernel`) that stops at a controller's
+    first failing crossing and computes no crossing frequencies. It equals
+    ``check_controller(...).acceptable`` except, possibly, for a margin or pole within
+    rounding of its threshold (``tests/test_ao_stability.py``). ``a``: (n, p+1), ``b``: (n, q).
     """
-    a = np.atleast_2d(a)
-    b = np.atleast_2d(b)
-    ok = np.array(is_stable(a, b, delay_frames), dtype=bool, ndmin=1)
+    check_positive("period_s", period_s)
+    if not np.isfinite(delay_frames) or delay_frames < 0:
+        raise InputError(f"delay_frames = {delay_frames!r} must be finite and >= 0")
+    a = check_finite("a", np.atleast_2d(np.asarray(a, dtype=float)))
+    b = check_finite("b", np.atleast_2d(np.asarray(b, dtype=float)))
+    if a.shape[-1] < 1:
+        raise InputError(f"a must have a trailing axis of length p + 1 >= 1, got {a.shape}")
+    c = characteristic_coefficients(a, b, delay_frames)
+    ok = np.empty(c.shape[0], dtype=bool)
+    _schur_cohn_kernel(np.ascontiguousarray(c), _POLE_TOLERANCE, ok)
+    ok |= np.all(a == 0, axis=-1)             # an open loop is stable (is_stable)
     idx = np.flatnonzero(ok)
     if idx.size:
-        L = _open_loop_on_margin_grid(period_s, a[idx], b[idx], delay_frames, n_freq)
-        ok[idx] = _margins_acceptable(L, min_gain_margin, min_phase_margin_deg)
+        zr, zi, full = _margin_factors(float(period_s), float(delay_frames), int(n_freq),
+                                       max(a.shape[-1], b.shape[-1] + 1))
+        res = np.empty(idx.size, dtype=bool)
+        _margins_kernel(np.ascontiguousarray(a[idx]), np.ascontiguousarray(b[idx]), zr, zi,
+                        np.ascontiguousarray(full.real), np.ascontiguousarray(full.imag),
+                        float(min_gain_margin), float(min_phase_margin_deg), res)
+        ok[idx] = res
     return ok
 
 

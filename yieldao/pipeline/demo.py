@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from .._io import NpzCache, atomic_path, content_key
@@ -687,6 +688,10 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
     warm = _scenarios_cached(config, settings, mags, cache)
     jobs = _Jobs("serial" if warm else settings.scheduler, settings.n_workers)
     failed = True
+    # one BLAS thread here as in the pool's workers (one_blas_thread): the pieces run in
+    # parallel on processes, and BLAS results depend (at ~1e-9) on the thread count, so a
+    # serial and a pooled demo give the same numbers; restored on return
+    blas = threadpool_limits(1)
     try:
         # the series (on the pool), then the time-domain check, which depends on no other
         # stage and runs beside all of them (the pool takes jobs in submission order)
@@ -717,6 +722,7 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
     finally:
         jobs.close(failed)
         stages.close()
+        blas.restore_original_limits()
     results = DemoResults(wavefront, ao, tuple(map(float, mags)), rates, sensors, contrast,
                           yields, revisit, validation, dataclasses.asdict(settings),
                           time.perf_counter() - t_start, dict(stages.times))

@@ -23,13 +23,17 @@ import os
 import sys
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from .._io import NpzCache, content_key
 from ..errors import InputError
 
 __all__ = ["scenario_label", "run_sweep", "check_scheduler_reachable", "process_pool",
-           "resolve_scheduler"]
+           "resolve_scheduler", "one_blas_thread"]
+
+#: Environment variables that set the thread count of BLAS/OpenMP libraries loaded later.
+_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def resolve_scheduler(scheduler):
@@ -40,12 +44,28 @@ def resolve_scheduler(scheduler):
     return scheduler
 
 
+def one_blas_thread():
+    """Limit this process's BLAS/OpenMP libraries to one thread (the initializer of
+    :func:`process_pool`'s workers): those already loaded through ``threadpoolctl``, those
+    loaded later through the environment variables (this worker's own environment).
+
+    Parallelism comes from the processes; BLAS threads on top oversubscribe the cores and
+    OpenBLAS's idle threads spin. Measured on the cold demo (2 vCPUs): 287 s wall and 519 s
+    of user CPU with the default threads, 213 s and 343 s with one thread each.
+    """
+    for name in _THREAD_VARIABLES:
+        os.environ[name] = "1"
+    threadpool_limits(1)
+
+
 def process_pool(n_workers: int | None = None) -> cf.ProcessPoolExecutor:
     """A local process pool of ``n_workers`` (None: every core) started with "spawn", not
     the POSIX default "fork": the parent may hold threads (BLAS, and JAX when yippy was
-    imported) that a forked child would inherit half-locked."""
+    imported) that a forked child would inherit half-locked. Each worker uses one BLAS
+    thread (:func:`one_blas_thread`)."""
     return cf.ProcessPoolExecutor(max_workers=n_workers,
-                                  mp_context=multiprocessing.get_context("spawn"))
+                                  mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=one_blas_thread)
 
 
 def _key(scenario) -> str:

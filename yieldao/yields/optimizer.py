@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._jit import compiled
 from .._solvers import quiet_highs
 from ..defaults import SECONDS_PER_DAY, SECONDS_PER_YEAR, YieldParams
 from ..errors import InputError, check_choice, check_finite
@@ -100,29 +101,36 @@ def concave_envelope(cost, value):
         Indices of the points on the envelope (the origin excluded), increasing cost,
         strictly decreasing slopes. Empty when every value is 0.
     """
-    c = np.asarray(cost, dtype=float)
-    v = np.asarray(value, dtype=float)
-    hull = []  # indices; -1 denotes the origin
-    pts_c = [0.0]
-    pts_v = [0.0]
+    c = np.ascontiguousarray(cost, dtype=float)
+    v = np.ascontiguousarray(value, dtype=float)
+    hull = np.empty(c.size, dtype=np.int64)
+    return hull[:_envelope_kernel(c, v, hull)].copy()
+
+
+@compiled
+def _envelope_kernel(c, v, hull):
+    """Monotone-chain upper hull from the origin (:func:`concave_envelope`), compiled:
+    writes the vertex indices into ``hull`` and returns their number. The comparisons are
+    the same IEEE operations on the same operands as a Python loop (no fast-math)."""
+    n = 0
     for k in range(c.size):
-        ck, vk = c[k], v[k]
-        if vk <= (pts_v[-1] if hull else 0.0):
+        ck = c[k]
+        vk = v[k]
+        if vk <= (v[hull[n - 1]] if n else 0.0):
             continue  # no gain: never on the upper envelope (non-decreasing values)
-        while hull:
+        while n:
             # Pop the last vertex if it lies on or below the chord from its predecessor.
-            c1, v1 = pts_c[-2], pts_v[-2]
-            c2, v2 = pts_c[-1], pts_v[-1]
+            c1 = c[hull[n - 2]] if n >= 2 else 0.0
+            v1 = v[hull[n - 2]] if n >= 2 else 0.0
+            c2 = c[hull[n - 1]]
+            v2 = v[hull[n - 1]]
             if (v2 - v1) * (ck - c1) <= (vk - v1) * (c2 - c1):
-                hull.pop()
-                pts_c.pop()
-                pts_v.pop()
+                n -= 1
             else:
                 break
-        hull.append(k)
-        pts_c.append(ck)
-        pts_v.append(vk)
-    return np.asarray(hull, dtype=np.int64)
+        hull[n] = k
+        n += 1
+    return n
 
 
 def _prepare(curves: CompletenessCurves, cap_s: float, budget_s: float):
