@@ -79,6 +79,41 @@ def test_planets_below_the_contrast_proportional_floor_are_never_detected():
         assert (~above).any() and above.any()
 
 
+def test_compiled_planet_times_equal_the_array_expressions():
+    """The compiled pass of planet_times_s equals the ETC written as numpy arrays (Stark
+    et al. 2014 eq. 3 with the floor) for both bands, LGS and per-star (NGS) profiles and
+    with the characterisation subset; relative 1e-12 (numpy's and libm's exp may differ
+    in the last bit, which the floor's subtraction amplifies near the floor)."""
+    cmap = example_contrast_map()
+    cat = small_catalog()
+    pop = draw_eec_population(cat, P, field_arcsec=field_of_view_arcsec(P))
+    phot = planet_photometry(cat, cmap, P, population=pop)
+
+    def array_times(terms, logc, prof, f):
+        s2 = terms.snr ** 2
+        c = np.exp((1 - terms.w) * logc[prof, terms.i0] + terms.w * logc[prof, terms.i0 + 1])
+        cp, cb, cf = terms.cr_p, terms.b0 + terms.leak * c, terms.nf * f * c
+        den = cp * cp - s2 * cf * cf
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = s2 * (cp + 2 * cb) / den
+        return np.where((den > 0) & (cp > 0) & terms.usable, t, np.inf)
+
+    v_star = np.linspace(cmap.magnitudes[0], cmap.magnitudes[-1], len(cat))
+    for prof in (contrast_profiles(cmap, len(cat), 5.0, p=P),
+                 contrast_profiles(cmap, len(cat), v_star, p=P)):
+        star_prof = prof.profile_of_star[phot.star_index]
+        for f in (0.5, 0.1, 0.0):
+            t_det, t_char = planet_times_s(phot, prof, f, max_detection_s=1e6)
+            ref_det = array_times(phot.detection, prof.log_detection, star_prof, f)
+            ref_char = np.where(ref_det <= 1e6, array_times(
+                phot.characterisation, prof.log_characterisation, star_prof, f), np.inf)
+            for got, ref in ((t_det, ref_det), (t_char, ref_char)):
+                np.testing.assert_array_equal(np.isinf(got), np.isinf(ref))
+                fin = np.isfinite(ref)
+                assert fin.sum() > 10
+                np.testing.assert_allclose(got[fin], ref[fin], rtol=1e-12)
+
+
 def test_completeness_rises_with_time_and_saturates_at_geometric():
     p = dataclasses.replace(P, max_single_observation_s=1e16, time_grid_points=120)
     cmap = example_contrast_map()

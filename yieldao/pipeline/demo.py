@@ -383,21 +383,30 @@ def _sweep_tasks(cfg: Config, s: DemoSettings, mags, cache: str) -> list:
     return [SweepTask(sc, cfg, cache) for sc in dict.fromkeys(fig13 + base + fig12)]
 
 
+def design_jobs(cfg: Config, s: DemoSettings, mags, cache: str, jobs: _Jobs | None) -> list:
+    """On the shared pool, start each predictive design of the contrast sweep (one per
+    series and rate, shared by Fig. 12's samplings), one job each; futures (none without
+    a pool: the scenarios then design for themselves). Started once the series are
+    computed (their PCA is in the cache), before the wavefront figures are drawn."""
+    if jobs is None or jobs.pool is None:
+        return []
+    designs = {(sc.series, sc.controlled(), sc.seed, sc.rms_scale, r): sc
+               for sc in (t.scenario for t in _sweep_tasks(cfg, s, mags, cache))
+               if sc.controller == "predictive" for r in sc.rates_hz}
+    return [jobs.submit(predictive_design_for, sc, key[-1], cfg, cache)
+            for key, sc in designs.items()]
+
+
 def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
-                   progress: bool = True, jobs: _Jobs | None = None):
+                   progress: bool = True, jobs: _Jobs | None = None, designs=None):
     base, fig12, fig13 = contrast_scenarios(mags, s)
     tasks = _sweep_tasks(cfg, s, mags, cache)
-    everything = [t.scenario for t in tasks]
     sweep = dict(scheduler=s.scheduler if jobs is None else jobs.sweep, n_workers=s.n_workers,
                  progress=progress)
     if jobs is not None and jobs.pool is not None:
-        # on the shared pool: each predictive design (one per series and rate, shared by
-        # Fig. 12's samplings) first, one job each, beside the scenarios that need none;
-        # then the predictive scenarios, which only pick from the designs
-        designs = {(sc.series, sc.controlled(), sc.seed, sc.rms_scale, r): sc
-                   for sc in everything if sc.controller == "predictive" for r in sc.rates_hz}
-        pending = [jobs.submit(predictive_design_for, sc, key[-1], cfg, cache)
-                   for key, sc in designs.items()]
+        # on the shared pool: the predictive designs (design_jobs) beside the scenarios
+        # that need none; then the predictive scenarios, which only pick from the designs
+        pending = design_jobs(cfg, s, mags, cache, jobs) if designs is None else designs
         first = [t for t in tasks if t.scenario.controller != "predictive"]
         done = run_sweep(first, scenario_sweep_compute, Path(cache) / "scenarios",
                          desc="contrast scenarios (and designs)", **sweep)
@@ -697,16 +706,20 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         # stage and runs beside all of them (the pool takes jobs in submission order)
         series = wavefront_jobs(config, settings, cache, jobs)
         check = jobs.submit(validation_stage, out, config, settings, cache)
+        # once the series are in the cache, the pool starts the predictive designs and the
+        # Kalman controller of Fig. 7 (the AO stage's one optimisation that no contrast
+        # scenario shares; into the residual cache) while this process draws Figs. 1-2
+        lqg = jobs.submit(_lqg_residuals, config, settings, series["B"].result(), mags, cache)
+        for done in series.values():
+            done.result()
+        designs = design_jobs(config, settings, mags, cache, jobs)
         products, table1, wavefront = wavefront_stage(out, config, settings, cache, series)
         stages.done("wavefront")
-        # the Kalman controller of Fig. 7, the AO stage's one optimisation that no contrast
-        # scenario shares, is computed beside the sweep (into the residual cache)
-        lqg = jobs.submit(_lqg_residuals, config, settings, products["B"], mags, cache)
         # the contrast sweep runs before the AO figures: its scenarios optimise (on the
         # process pool) most of the controllers the AO stage and the loop-rate study draw,
         # which then come from the shared residual cache; the order changes no number
         maps, by, comparison, contrast = contrast_stage(out, config, settings, mags, cache,
-                                                        progress, jobs)
+                                                        progress, jobs, designs)
         stages.done("contrast")
         runs = yield_runs(config, settings, by, cache, jobs)   # on the pool meanwhile
         lqg.result()

@@ -17,12 +17,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._jit import compiled
 from ..contrast.products import ContrastMap
 from ..defaults import ARCSEC_PER_RAD, YieldParams
 from ..errors import InputError, check_in_range
 from .catalog import StarCatalog
 from .photometry import (Band, characterisation_band, count_rates, detection_band, exozodi_factor,
-                         exposure_time_s, photon_color_factor, star_photon_flux, validate_params)
+                         exposure_time_one, photon_color_factor, star_photon_flux, validate_params)
 from .population import EECPopulation, draw_eec_population
 
 __all__ = ["PlanetPhotometry", "ContrastProfiles", "CompletenessCurves", "planet_photometry",
@@ -316,13 +317,32 @@ def _times(terms: _BandTerms, logc: np.ndarray, prof_planet: np.ndarray,
     """Exposure times of the planets ``idx`` (all when None): the raw contrast is
     interpolated linearly in log C along separation, the count rates are the C-linear
     parts of :func:`~yieldao.yields.photometry.count_rates`, and the time is
-    :func:`~yieldao.yields.photometry.exposure_time_s` (the package's one ETC)."""
-    sel = slice(None) if idx is None else idx
-    i0, w, prof = terms.i0[sel], terms.w[sel], prof_planet[sel]
-    c = np.exp((1 - w) * logc[prof, i0] + w * logc[prof, i0 + 1])
-    t = exposure_time_s(terms.cr_p[sel], terms.b0[sel] + terms.leak[sel] * c,
-                        terms.nf[sel] * floor_fraction * c, terms.snr)
-    return np.where(terms.usable[sel], t, np.inf)
+    :func:`~yieldao.yields.photometry.exposure_time_s` (the package's one ETC), in one
+    compiled pass over the planets (:func:`_times_kernel`)."""
+    idx = np.arange(terms.w.size) if idx is None else np.asarray(idx, dtype=np.int64)
+    out = np.empty(idx.size)
+    _times_kernel(terms.i0, terms.w, np.ascontiguousarray(prof_planet, dtype=np.int64),
+                  np.ascontiguousarray(logc, dtype=float), terms.cr_p, terms.b0, terms.leak,
+                  terms.nf, terms.usable, float(floor_fraction), terms.snr, idx, out)
+    return out
+
+
+@compiled
+def _times_kernel(i0, w, prof, logc, cr_p, b0, leak, nf, usable, floor_fraction, snr, idx,
+                  out):
+    """``out[j]``: exposure time of planet ``idx[j]`` (inf outside the IWA-OWA); the same
+    expressions, in the same order, as the array form (``C = exp((1 - w) log C_0 + w log
+    C_1)``, background ``b0 + leak C``, 1-sigma floor ``nf f C``)."""
+    for j in range(idx.size):
+        i = idx[j]
+        if not usable[i]:
+            out[j] = np.inf
+            continue
+        k = i0[i]
+        r = prof[i]
+        c = np.exp((1 - w[i]) * logc[r, k] + w[i] * logc[r, k + 1])
+        out[j] = exposure_time_one(cr_p[i], b0[i] + leak[i] * c, nf[i] * floor_fraction * c,
+                                   snr)
 
 
 def planet_times_s(phot: PlanetPhotometry, contrast: ContrastProfiles, floor_fraction: float,

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._jit import compiled
 from ..defaults import ARCSEC_PER_RAD, PLANCK_J_S, SPEED_OF_LIGHT_M_S, YieldParams
 from ..errors import InputError, check_positive
 
@@ -133,13 +134,27 @@ def exposure_time_s(cr_planet, cr_background, cr_floor, snr) -> np.ndarray:
         Required signal-to-noise ratio.
     """
     check_positive("snr", snr)
-    cp = np.asarray(cr_planet, dtype=float)
-    cb = np.asarray(cr_background, dtype=float)
-    cf = np.asarray(cr_floor, dtype=float)
+    cp, cb, cf = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                       for x in (cr_planet, cr_background, cr_floor)))
+    out = np.empty(cp.shape)
+    _exposure_time_loop(np.ravel(cp), np.ravel(cb), np.ravel(cf), float(snr), out.reshape(-1))
+    return out
+
+
+@compiled
+def exposure_time_one(cp, cb, cf, snr):
+    """:func:`exposure_time_s` of one planet (compiled; the formula's one home, also
+    called by the completeness kernel)."""
     den = cp * cp - snr * snr * cf * cf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = snr * snr * (cp + 2.0 * cb) / den
-    return np.where((den > 0) & (cp > 0), t, np.inf)
+    if den > 0 and cp > 0:
+        return snr * snr * (cp + 2.0 * cb) / den
+    return np.inf
+
+
+@compiled
+def _exposure_time_loop(cp, cb, cf, snr, out):
+    for i in range(out.size):
+        out[i] = exposure_time_one(cp[i], cb[i], cf[i], snr)
 
 
 def count_rates(*, star_flux, flux_ratio, raw_contrast, core_throughput, core_area_lod2,
