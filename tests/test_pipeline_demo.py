@@ -57,10 +57,18 @@ def test_warm_rerun_reuses_the_cache(reduced_run):
     out, first = reduced_run
     cfg, settings = reduced_demo_inputs()
     again = run_demo(out, cfg, settings, progress=False)
-    # same numbers from the cache; the cold run's value went through a float sum that the
-    # warm run reads back from its cached product, so equal to rounding (1e-12), not bits
-    assert again.yields.stable_eecs[0.5] == pytest.approx(first.yields.stable_eecs[0.5],
-                                                           rel=1e-12)
+    # same numbers from the cache: every yield of the summary (the yield cache stores
+    # floats exactly; it had kept 6 digits, so warm reruns reported rounded yields), and
+    # the contrast and AO numbers to rounding (1e-12: the cold run's values went through
+    # float sums that the warm run reads back from their cached products)
+    for name in ("stable_eecs", "no_ao_rel", "lgs_m4_rel", "lgs_0_rel", "ngs_weighted_rel",
+                 "ngs_rel"):
+        cold, warm = getattr(first.yields, name), getattr(again.yields, name)
+        assert (cold is None) == (warm is None)
+        for f in first.yields.floors if cold is not None else ():
+            assert warm[f] == cold[f], (name, f)
+    assert again.contrast.C_sigma_V0_pm == pytest.approx(first.contrast.C_sigma_V0_pm,
+                                                         rel=1e-12)
     assert again.wall_time_s < 0.5 * first.wall_time_s
 
 

@@ -488,15 +488,20 @@ def _yield_grid(cmap, step):
 
 
 def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
-    """Summary and allocation tables, cached as CSV by the content of every input."""
+    """Summary and allocation tables, cached as CSV by the content of every input.
+
+    The cache files hold every float exactly (shortest round-trip repr, read back with
+    ``float_precision="round_trip"``), so a warm rerun reports the cold run's numbers bit
+    for bit (the tables the demo writes for people keep 6 digits)."""
     key = content_key("yields", map_to_arrays(cmap), map_to_arrays(no_ao), params,
-                      tuple(floors), np.asarray(mags), tuple(scenarios))
+                      tuple(floors), np.asarray(mags), tuple(scenarios), "exact-csv")
     folder = Path(cache) / f"yields-{key[:20]}"
     summ_path, alloc_path = folder / "summary.csv", folder / "allocations.csv"
     if summ_path.is_file() and alloc_path.is_file() and (folder / "KEY").is_file() \
             and (folder / "KEY").read_text() == key:
         try:
-            return pd.read_csv(summ_path), pd.read_csv(alloc_path)
+            return (pd.read_csv(summ_path, float_precision="round_trip"),
+                    pd.read_csv(alloc_path, float_precision="round_trip"))
         except Exception:  # corrupt cache: recompute
             pass
     setup = prepare(cmap, no_ao_map=no_ao, params=params, floor_fractions=floors)
@@ -504,8 +509,9 @@ def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     summ = summary_table(results)
     alloc = allocation_table(results, setup.catalog)
     folder.mkdir(parents=True, exist_ok=True)
-    _csv(summ, summ_path)
-    _csv(alloc, alloc_path)
+    for df, path in ((summ, summ_path), (alloc, alloc_path)):
+        with atomic_path(path) as tmp:
+            df.to_csv(tmp, index=False)
     with atomic_path(folder / "KEY") as tmp:
         Path(tmp).write_text(key)
     return summ, alloc
