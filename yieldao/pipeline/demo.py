@@ -487,11 +487,16 @@ def _yield_grid(cmap, step):
     return cmap.magnitudes[np.isclose(k, np.round(k))]
 
 
+#: ``read_csv`` options that parse floats exactly: the default from pandas 3 (which
+#: deprecates ``float_precision``), ``"round_trip"`` before
+_EXACT_FLOATS = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+
+
 def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     """Summary and allocation tables, cached as CSV by the content of every input.
 
-    The cache files hold every float exactly (shortest round-trip repr, read back with
-    ``float_precision="round_trip"``), so a warm rerun reports the cold run's numbers bit
+    The cache files hold every float exactly (shortest round-trip repr, read back with the
+    exact parser, :data:`_EXACT_FLOATS`), so a warm rerun reports the cold run's numbers bit
     for bit (the tables the demo writes for people keep 6 digits)."""
     key = content_key("yields", map_to_arrays(cmap), map_to_arrays(no_ao), params,
                       tuple(floors), np.asarray(mags), tuple(scenarios), "exact-csv")
@@ -500,8 +505,8 @@ def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     if summ_path.is_file() and alloc_path.is_file() and (folder / "KEY").is_file() \
             and (folder / "KEY").read_text() == key:
         try:
-            return (pd.read_csv(summ_path, float_precision="round_trip"),
-                    pd.read_csv(alloc_path, float_precision="round_trip"))
+            return (pd.read_csv(summ_path, **_EXACT_FLOATS),
+                    pd.read_csv(alloc_path, **_EXACT_FLOATS))
         except Exception:  # corrupt cache: recompute
             pass
     setup = prepare(cmap, no_ao_map=no_ao, params=params, floor_fractions=floors)
