@@ -7,8 +7,9 @@
   reassociating a sum);
 - numpy's error model (``1 / 0 = inf``, no exception check in the inner loops);
 - ``nogil``, and the machine code cached on disk next to the module (or in numba's user
-  cache) so a new process loads it in ~0.1 s instead of compiling it (~1 s). Where no
-  cache location is writable the kernel is compiled in each process instead.
+  cache), so a new process loads it instead of compiling it again (the first load,
+  numba's start-up included, took ~1 s in the demo's profile). Where no cache location is
+  writable the kernel is compiled in each process instead.
 """
 from __future__ import annotations
 

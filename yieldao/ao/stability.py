@@ -395,13 +395,11 @@ def acceptable(period_s, a, b, delay_frames: float = 1.0, min_gain_margin: float
     rounding of its threshold (``tests/test_ao_stability.py``). ``a``: (n, p+1), ``b``: (n, q).
     """
     check_positive("period_s", period_s)
-    if not np.isfinite(delay_frames) or delay_frames < 0:
-        raise InputError(f"delay_frames = {delay_frames!r} must be finite and >= 0")
-    a = check_finite("a", np.atleast_2d(np.asarray(a, dtype=float)))
-    b = check_finite("b", np.atleast_2d(np.asarray(b, dtype=float)))
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b = np.atleast_2d(np.asarray(b, dtype=float))
     if a.shape[-1] < 1:
         raise InputError(f"a must have a trailing axis of length p + 1 >= 1, got {a.shape}")
-    c = characteristic_coefficients(a, b, delay_frames)
+    c = characteristic_coefficients(a, b, delay_frames)      # checks a, b and the delay
     ok = np.empty(c.shape[0], dtype=bool)
     _schur_cohn_kernel(np.ascontiguousarray(c), _POLE_TOLERANCE, ok)
     ok |= np.all(a == 0, axis=-1)             # an open loop is stable (is_stable)

@@ -138,9 +138,11 @@ class _Stages:
         self.bar.close()
 
 
-def _csv(df: pd.DataFrame, path: Path):
+def _csv(df: pd.DataFrame, path: Path, exact: bool = False):
+    """Write ``df`` atomically: 6 significant digits for people, or every float exactly
+    (shortest round-trip repr; ``exact``, for caches)."""
     with atomic_path(path) as tmp:
-        df.to_csv(tmp, index=False, float_format="%.6g")
+        df.to_csv(tmp, index=False, float_format=None if exact else "%.6g")
 
 
 # ----------------------------------------------------------------------------- stage 1
@@ -489,7 +491,8 @@ def _yield_grid(cmap, step):
 
 #: ``read_csv`` options that parse floats exactly: the default from pandas 3 (which
 #: deprecates ``float_precision``), ``"round_trip"`` before
-_EXACT_FLOATS = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+_EXACT_FLOATS = ({} if int(pd.__version__.split(".")[0]) >= 3
+                 else {"float_precision": "round_trip"})
 
 
 def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
@@ -514,9 +517,8 @@ def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     summ = summary_table(results)
     alloc = allocation_table(results, setup.catalog)
     folder.mkdir(parents=True, exist_ok=True)
-    for df, path in ((summ, summ_path), (alloc, alloc_path)):
-        with atomic_path(path) as tmp:
-            df.to_csv(tmp, index=False)
+    _csv(summ, summ_path, exact=True)
+    _csv(alloc, alloc_path, exact=True)
     with atomic_path(folder / "KEY") as tmp:
         Path(tmp).write_text(key)
     return summ, alloc
