@@ -148,6 +148,15 @@ def test_exozodi_of_solar_twin_at_eeid_is_one_zodi_and_colours():
     assert photon_color_factor(950e-9, 3500.0) > photon_color_factor(950e-9, 9000.0)
 
 
+def test_exozodi_per_star_inputs_equal_per_planet_inputs_bit_for_bit():
+    rng = np.random.default_rng(5)
+    abs_v, color = rng.uniform(0, 10, 40), rng.uniform(0.5, 2, 40)
+    star = np.sort(rng.integers(0, 40, 5000))
+    r = rng.uniform(0.3, 3, 5000)
+    np.testing.assert_array_equal(exozodi_factor(abs_v, r, color, P, star_index=star),
+                                  exozodi_factor(abs_v[star], r, color[star], P))
+
+
 def test_bad_contrast_map_and_params_are_input_errors():
     cat = small_catalog()
     narrow = example_contrast_map(separation_lod=np.linspace(4.5, 10.0, 12))

@@ -109,6 +109,29 @@ def test_pruning_undetectable_planets_is_exact(setup, nearby):
     assert setup.n_planets_pruned > 0
 
 
+def test_prepared_photometry_equals_a_fresh_computation_on_the_kept_planets(setup):
+    """``prepare`` computes the detection terms once for every drawn planet and keeps the
+    kept planets' rows (``_BandTerms.take``); they must equal the terms computed from
+    scratch for the kept population, bit for bit, as must the characterisation terms."""
+    from yieldao.yields.completeness import field_of_view_arcsec
+    from yieldao.yields.scenarios import _prune
+    cat, cm = setup.catalog, setup.contrast_map
+    pop = draw_eec_population(cat, P, field_arcsec=field_of_view_arcsec(P))
+    found = planet_photometry(cat, cm, P, population=pop, characterisation=False)
+    assert found.characterisation is None
+    keep = _prune(cat, found, [cm, setup.no_ao_map], min(P.noise_floor_fractions), P)
+    fresh = planet_photometry(cat, cm, P, population=pop.take(keep))
+    got = setup.photometry
+    np.testing.assert_array_equal(got.star_index, fresh.star_index)
+    for band in ("detection", "characterisation"):
+        for name in ("cr_p", "b0", "leak", "nf", "usable", "i0", "w"):
+            np.testing.assert_array_equal(getattr(getattr(got, band), name),
+                                          getattr(getattr(fresh, band), name))
+    assert setup.n_planets_pruned == int((~keep).sum()) > 0
+    with pytest.raises(InputError, match="detection terms hold"):
+        planet_photometry(cat, cm, P, population=pop.take(keep), detection=found.detection)
+
+
 def test_tables_have_the_issue_columns(results, setup):
     s = summary_table(results)
     assert {"scenario", "floor_fraction", "yield_eecs", "relative_yield", "n_targets",

@@ -71,6 +71,40 @@ def test_inf_in_one_frame_is_reported_with_its_index():
         OPDSeries(opd, s.mask, 0.01)
 
 
+def test_cube_scan_equals_the_masked_numpy_checks():
+    """The compiled one-pass validation (``_scan_cube``) against numpy's isfinite and
+    ``!= 0`` over masked copies (the check it replaced), on cubes with NaN, +-inf and
+    non-zero values inside and outside the pupil, and the series it stores."""
+    from yieldao.wavefront.products import _scan_cube
+    rng = np.random.default_rng(3)
+    base = small_series(n_frames=40)
+    for trial in range(30):
+        opd = base.opd_m.copy()
+        for _ in range(rng.integers(0, 4)):
+            t, y, x = rng.integers(0, 40), rng.integers(0, 16), rng.integers(0, 16)
+            opd[t, y, x] = rng.choice([np.nan, np.inf, -np.inf, 1e-9])
+        inside = opd[:, base.mask]
+        bad = np.flatnonzero(~np.isfinite(inside).all(axis=1))
+        outside = bool(np.any(opd[:, ~base.mask] != 0))
+        n_bad, first, out_nz = _scan_cube(opd.reshape(40, -1), base.mask.ravel())
+        assert (n_bad, first, out_nz) == (bad.size, bad[0] if bad.size else -1, outside)
+        if bad.size:
+            with pytest.raises(InputError, match=f"in {bad.size} frame.*first frame {bad[0]}"):
+                OPDSeries(opd, base.mask, 0.01)
+        else:          # values outside the pupil are stored as zeros, inside unchanged
+            s = OPDSeries(opd, base.mask, 0.01)
+            np.testing.assert_array_equal(s.opd_m, np.where(base.mask, opd, 0))
+
+
+def test_non_contiguous_float64_cube_is_stored_as_float32_with_the_same_values():
+    s = small_series(n_frames=32)
+    view = s.opd_m.astype(np.float64)[::2]                 # strided float64 view
+    t = OPDSeries(view, s.mask, 0.01)
+    assert t.opd_m.dtype == np.float32 and t.opd_m.flags.c_contiguous
+    np.testing.assert_array_equal(t.opd_m, s.opd_m[::2])
+    np.testing.assert_array_equal(t.pupil_values(), s.opd_m[::2][:, s.mask])
+
+
 def test_zero_rate_in_file_is_an_error(tmp_path):
     np.save(tmp_path / "s.npy", small_series().opd_m)
     with pytest.raises(InputError, match="sample_rate_hz"):

@@ -120,6 +120,20 @@ def test_random_segment_series_spreads_variance_over_many_modes(pupil128):
     assert np.all(b.variance_fraction[40:] < 0.01)   # "individually less than 1 %"
 
 
+def test_random_segment_pixels_carry_their_segments_piston_and_zero_outside():
+    """The one-take construction of the random series: every pupil pixel equals the
+    piston of its segment (one value per segment and frame), every other pixel is 0."""
+    from yieldao.wavefront.pupil import make_luvoir_a_pupil
+    pupil = make_luvoir_a_pupil(32)
+    s = generate_series("random", seed=2, n_frames=64, pupil=pupil)
+    seg = pupil.segment_index
+    assert np.all(s.opd_m[:, ~pupil.mask] == 0)
+    for k in np.unique(seg[pupil.mask]):
+        pix = s.opd_m[:, pupil.mask & (seg == k)]                  # (frames, pixels of k)
+        np.testing.assert_array_equal(pix, np.repeat(pix[:, :1], pix.shape[1], axis=1))
+    assert np.unique(s.opd_m[5][pupil.mask]).size == np.unique(seg[pupil.mask]).size
+
+
 def test_unknown_case_and_bad_parameters():
     with pytest.raises(InputError, match="series"):
         series_spec("D")

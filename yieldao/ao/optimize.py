@@ -223,6 +223,10 @@ def _integrals_kernel(a_t, b_t, cos, sin, pr, pi_, q2, pw_t, rows, wn, e_psd, e_
     (n_freq, n_rows) the weighted PSDs; ``rows`` (n,) the PSD row of each controller, or
     (0,) for every row (then ``e_psd`` is (n_rows, n), else (1, n)). Open loops are the
     caller's (their ``B + P A = B`` may vanish).
+
+    Every array is filled by explicit loops, never by slice assignment: numba compiles a
+    slice assignment with its shape-mismatch error path, which took 10 of this kernel's
+    12.6 s of compilation (a cold process, numba 0.68).
     """
     na, n = a_t.shape
     nb = b_t.shape[0]
@@ -241,14 +245,17 @@ def _integrals_kernel(a_t, b_t, cos, sin, pr, pi_, q2, pw_t, rows, wn, e_psd, e_
     sn = np.empty(blk)
     for s in range(0, n, blk):
         m = min(blk, n - s)
-        sp[:, :] = 0.0
-        s1[:] = 0.0
-        sn[:] = 0.0
+        for c in range(blk):
+            for r in range(sp.shape[0]):
+                sp[r, c] = 0.0
+            s1[c] = 0.0
+            sn[c] = 0.0
         for f in range(nf):
-            ar[:m] = 0.0
-            si[:m] = 0.0
-            br[:m] = 0.0
-            bi[:m] = 0.0
+            for c in range(m):
+                ar[c] = 0.0
+                si[c] = 0.0
+                br[c] = 0.0
+                bi[c] = 0.0
             for j in range(na):
                 cj = cos[j, f]
                 sj = sin[j, f]
@@ -287,11 +294,13 @@ def _integrals_kernel(a_t, b_t, cos, sin, pr, pi_, q2, pw_t, rows, wn, e_psd, e_
                     pg[c] = pwf[rows[s + c]]
                 for c in range(m):
                     s1[c] += h2[c] * pg[c]
-        e_noise[s:s + m] = sn[:m]
-        if every:
-            e_psd[:, s:s + m] = sp[:, :m]
-        else:
-            e_psd[0, s:s + m] = s1[:m]
+        for c in range(m):
+            e_noise[s + c] = sn[c]
+            if every:
+                for r in range(n_rows):
+                    e_psd[r, s + c] = sp[r, c]
+            else:
+                e_psd[0, s + c] = s1[c]
 
 
 def transfer_integrals(grid: EvaluationGrid, a, b, delay_frames: float = 1.0,

@@ -54,6 +54,7 @@ from .sweep import process_pool, resolve_scheduler, run_sweep, scenario_label
 from .validate import DEMO_VALIDATION, ValidationSettings, demo_validation
 
 __all__ = ["DemoSettings", "run_demo", "wavefront_stage", "ao_stage", "contrast_stage",
+           "contrast_maps", "contrast_outputs",
            "yield_stage", "contrast_scenarios", "run_yields_cached"]
 
 
@@ -401,7 +402,17 @@ def design_jobs(cfg: Config, s: DemoSettings, mags, cache: str, jobs: _Jobs | No
 
 def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
                    progress: bool = True, jobs: _Jobs | None = None, designs=None):
-    base, fig12, fig13 = contrast_scenarios(mags, s)
+    """The contrast sweep (:func:`contrast_maps`) and its tables and figures
+    (:func:`contrast_outputs`); returns (maps, by, comparison, summary)."""
+    maps, by = contrast_maps(cfg, s, mags, cache, progress, jobs, designs)
+    return (maps, by) + contrast_outputs(out, cfg, s, mags, maps, by)
+
+
+def contrast_maps(cfg: Config, s: DemoSettings, mags, cache: str, progress: bool = True,
+                  jobs: _Jobs | None = None, designs=None):
+    """Every contrast scenario of the demo, computed (on ``jobs``' pool when it has one)
+    or read from the sweep cache; returns (scenario -> map, (series, controller, rates,
+    n_pix) -> map)."""
     tasks = _sweep_tasks(cfg, s, mags, cache)
     sweep = dict(scheduler=s.scheduler if jobs is None else jobs.sweep, n_workers=s.n_workers,
                  progress=progress)
@@ -421,10 +432,17 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
         done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios",
                          desc="contrast scenarios", **sweep)
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
+    by = {(sc.series, sc.controller, sc.rates_hz, sc.n_pix): m for sc, m in maps.items()}
+    return maps, by
+
+
+def contrast_outputs(out: Path, cfg: Config, s: DemoSettings, mags, maps, by):
+    """Maps, profiles and Figs. 10, 12-13 (``out/contrast``), the A/B/C table and the
+    :class:`ContrastSummary`; returns (comparison table, summary)."""
+    _, fig12, fig13 = contrast_scenarios(mags, s)
     cdir = out / "contrast"
     cdir.mkdir(exist_ok=True)
     write_contrast_outputs(maps, cdir, fig12=fig12, fig13=fig13[:1], config=cfg)
-    by = {(sc.series, sc.controller, sc.rates_hz, sc.n_pix): m for sc, m in maps.items()}
     rows = []
     for series in ("A", "B", "C"):
         for ctrl in ("open", "integrator", "predictive"):
@@ -479,7 +497,7 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
         random_sigma_Vm4_pm=float(rnd.residual_rms_m[0] / PM),
         random_openloop_pm=float(rnd.open_loop_rms_m / PM),
         random_not_corrected=float(rnd.residual_rms_m[0] / rnd.open_loop_rms_m))
-    return maps, by, comparison, summary
+    return comparison, summary
 
 
 # ----------------------------------------------------------------------------- stage 4
@@ -532,21 +550,23 @@ def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None 
     """Start the demo's yield optimisations (each a :func:`run_yields_cached`, submitted
     to ``jobs``): "default" (C predictive, every scenario), "revisit" (issue 10: every one
     of the ``YieldParams.min_visits`` visits credited, LGS V = -4 and 0 only, as the
-    photometry costs ``detection_epochs`` times more) and one per series for the A/B/C
-    comparison. Returns name -> future of (summary, allocations)."""
+    photometry costs ``detection_epochs`` times more; the longest run, submitted first)
+    and one per series for the A/B/C comparison. Returns name -> future of (summary,
+    allocations)."""
     submit = (jobs or _Jobs(None, None)).submit
     params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star)
     floors = tuple(cfg.yields.noise_floor_fractions)
     c_pred = _paper(by, "C", "predictive")
     c_open = _paper(by, "C", "open")
     grid = _yield_grid(c_pred, s.yield_magnitude_step)
-    runs = {"default": submit(run_yields_cached, c_pred, c_open, params, floors, grid,
-                              ("stable", "lgs", "no-ao", "ngs-weighted", "ngs"), cache)}
-    if s.revisit:
+    runs = {}
+    if s.revisit:   # the longest run first, so that the pool does not end on it
         rparams = dataclasses.replace(params, detection_epochs=params.min_visits)
         rgrid = grid[np.isclose(grid[:, None], [-4.0, 0.0]).any(axis=1)]
         runs["revisit"] = submit(run_yields_cached, c_pred, c_open, rparams, floors, rgrid,
                                  ("stable", "lgs", "no-ao"), cache)
+    runs["default"] = submit(run_yields_cached, c_pred, c_open, params, floors, grid,
+                             ("stable", "lgs", "no-ao", "ngs-weighted", "ngs"), cache)
     if s.compare_series_yields:
         for series in ("A", "B", "C"):
             if series == "C" and np.isclose(grid[:, None], COMPARISON_MAGNITUDES).any(0).all():
@@ -731,10 +751,10 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         # the contrast sweep runs before the AO figures: its scenarios optimise (on the
         # process pool) most of the controllers the AO stage and the loop-rate study draw,
         # which then come from the shared residual cache; the order changes no number
-        maps, by, comparison, contrast = contrast_stage(out, config, settings, mags, cache,
-                                                        progress, jobs, designs)
-        stages.done("contrast")
+        maps, by = contrast_maps(config, settings, mags, cache, progress, jobs, designs)
         runs = yield_runs(config, settings, by, cache, jobs)   # on the pool meanwhile
+        comparison, contrast = contrast_outputs(out, config, settings, mags, maps, by)
+        stages.done("contrast")
         lqg.result()
         ao = ao_stage(out, config, settings, products, mags, cache)
         rates = rate_study(config, settings, products, mags, cache)

@@ -45,7 +45,7 @@ from ..coronagraph.long_exposure import long_exposure_intensity
 from ..coronagraph.sensitivity import compute_sensitivity
 from ..defaults import CONTROLLED_MODES, PM, Config
 from ..errors import InputError
-from ..wavefront import get_series, make_luvoir_a_pupil, modal_psd, pca_decompose
+from ..wavefront import get_series, make_luvoir_a_pupil, series_modes
 from .paper import PAPER
 from .sensors import wfs_for
 
@@ -200,9 +200,11 @@ def run_validation(series_name: str, controllers, magnitudes, out_dir,
     mags = np.atleast_1d(np.asarray(magnitudes, float))
     s = settings
     series = get_series(series_name, config, seed=s.seed)
-    n_modes = max(config.series.n_modes, 10)
-    basis = pca_decompose(series, n_modes=min(n_modes, series.n_frames - 1))
-    psd = modal_psd(basis)
+    n_modes = min(max(config.series.n_modes, 10), series.n_frames - 1)
+    # the wavefront stage's PCA of the same series (cached in ``cache_dir`` when it ran
+    # first, as in the demo), not a second decomposition
+    basis, psd = series_modes(series_name, config, seed=s.seed, n_modes=n_modes,
+                              cache_dir=cache_dir)
     n_ctrl = s.n_controlled or CONTROLLED_MODES.get(series_name, 10)
     n_ctrl = min(n_ctrl, basis.n_modes)
     n = basis.mask.shape[0]

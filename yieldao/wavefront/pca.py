@@ -37,15 +37,19 @@ def _fix_signs(vt: np.ndarray, u: np.ndarray):
 
 
 def _randomized_svd(x: np.ndarray, n_modes: int, oversample: int, n_iter: int, seed: int):
-    """Leading singular triplets of a float32 matrix x (n_frames, n_pix), centred already."""
+    """Leading singular triplets of a float32 matrix x (n_frames, n_pix), centred already.
+
+    The products are ``np.dot``, not ``@``: numpy 2.4's matmul takes 2.5x longer on these
+    (8000 x 11000) @ (11000 x 70) float32 shapes (1.0 s against 0.4 s, one BLAS thread)
+    for the same sgemm result, bit for bit."""
     rng = np.random.default_rng(seed)
     l = min(n_modes + oversample, min(x.shape))
     omega = rng.standard_normal((x.shape[1], l)).astype(np.float32)
-    q, _ = np.linalg.qr((x @ omega).astype(np.float64))
+    q, _ = np.linalg.qr(np.dot(x, omega).astype(np.float64))
     for _ in range(n_iter):
-        z, _ = np.linalg.qr((x.T @ q.astype(np.float32)).astype(np.float64))
-        q, _ = np.linalg.qr((x @ z.astype(np.float32)).astype(np.float64))
-    b = (q.T.astype(np.float32) @ x).astype(np.float64)      # (l, n_pix)
+        z, _ = np.linalg.qr(np.dot(x.T, q.astype(np.float32)).astype(np.float64))
+        q, _ = np.linalg.qr(np.dot(x, z.astype(np.float32)).astype(np.float64))
+    b = np.dot(q.T.astype(np.float32), x).astype(np.float64)      # (l, n_pix)
     ub, s, vt = np.linalg.svd(b, full_matrices=False)
     return (q @ ub)[:, :n_modes], s[:n_modes], vt[:n_modes]
 

@@ -58,16 +58,25 @@ class _BandTerms:
     w: np.ndarray
     snr: float
 
+    def take(self, keep: np.ndarray) -> "_BandTerms":
+        """The terms of the entries ``keep`` (a boolean mask or indices): each term is
+        elementwise per planet, so they equal the terms computed for those entries alone,
+        bit for bit."""
+        return _BandTerms(cr_p=self.cr_p[keep], b0=self.b0[keep], leak=self.leak[keep],
+                          nf=self.nf[keep], usable=self.usable[keep], i0=self.i0[keep],
+                          w=self.w[keep], snr=self.snr)
+
 
 @dataclass(frozen=True)
 class PlanetPhotometry:
-    """Contrast-independent photometry of every kept planet, detection and characterisation."""
+    """Contrast-independent photometry of every kept planet, detection and characterisation
+    (``characterisation`` None: detection only, see :func:`planet_photometry`)."""
 
     n_stars: int
     n_per_star: int
     star_index: np.ndarray          # per entry (planet x epoch)
     detection: _BandTerms
-    characterisation: _BandTerms
+    characterisation: _BandTerms | None
     separation_lod: np.ndarray      # the contrast map's grid
     map_wavelength_m: float
     n_epochs: int = 1
@@ -221,8 +230,8 @@ def _band_terms(band: Band, catalog: StarCatalog, pop: EECPopulation, cmap: Cont
         return (1 - w) * arr[i0] + w * arr[i1]
 
     star_flux = star_photon_flux(catalog.v_mag, catalog.teff_k, band.wavelength_m, p)[s]
-    ez = exozodi_factor(catalog.abs_v_mag[s], pop.semi_major_axis_au,
-                        photon_color_factor(band.wavelength_m, catalog.teff_k)[s], p)
+    ez = exozodi_factor(catalog.abs_v_mag, pop.semi_major_axis_au,
+                        photon_color_factor(band.wavelength_m, catalog.teff_k), p, star_index=s)
     zodi_color = float(photon_color_factor(band.wavelength_m, p.sun_teff_k))
     # Evaluate once with C = 0 and C = 1 to split the rates into their C-linear parts.
     kw = dict(star_flux=star_flux, flux_ratio=pop.flux_ratio,
@@ -237,13 +246,21 @@ def _band_terms(band: Band, catalog: StarCatalog, pop: EECPopulation, cmap: Cont
 
 
 def planet_photometry(catalog: StarCatalog, cmap: ContrastMap, p: YieldParams = YieldParams(),
-                      population: EECPopulation | None = None) -> PlanetPhotometry:
+                      population: EECPopulation | None = None, *,
+                      characterisation: bool = True,
+                      detection: _BandTerms | None = None) -> PlanetPhotometry:
     """Draw (or take) the EEC population and precompute its contrast-independent photometry.
 
     The map supplies every coronagraph term: core throughput, core area and sky
     throughput vs separation (achromatic in lambda/D: the characterisation band reads
     them at separation / (950 nm / D)), the unocculted peak, band and collecting area
     (:func:`map_photometry`).
+
+    ``characterisation=False`` skips the characterisation band (its times are then inf,
+    :func:`planet_times_s`): what a detection-only pass such as the yield prune needs.
+    ``detection`` gives the detection terms of ``population`` already computed with a map
+    of the same optics, e.g. the prune's terms of a larger population restricted to the
+    kept entries (:meth:`_BandTerms.take`).
     """
     validate_params(p)
     mp = _check_map(cmap, p)
@@ -253,11 +270,16 @@ def planet_photometry(catalog: StarCatalog, cmap: ContrastMap, p: YieldParams = 
     if population.n_stars != len(catalog):
         raise InputError(f"population has {population.n_stars} stars, catalogue "
                          f"{len(catalog)}")
-    det = _band_terms(detection_band(p, mp.bandwidth_fraction), catalog, population, cmap,
-                      mp, p)
-    char = _band_terms(characterisation_band(p), catalog, population, cmap, mp, p)
+    if detection is None:
+        detection = _band_terms(detection_band(p, mp.bandwidth_fraction), catalog,
+                                population, cmap, mp, p)
+    elif detection.w.size != len(population):
+        raise InputError(f"detection terms hold {detection.w.size} entries, the population "
+                         f"{len(population)}")
+    char = (_band_terms(characterisation_band(p), catalog, population, cmap, mp, p)
+            if characterisation else None)
     return PlanetPhotometry(n_stars=len(catalog), n_per_star=population.n_per_star,
-                            star_index=population.star_index, detection=det,
+                            star_index=population.star_index, detection=detection,
                             characterisation=char, separation_lod=cmap.separation_lod,
                             map_wavelength_m=cmap.wavelength_m,
                             n_epochs=population.n_epochs, map_photometry=mp)
@@ -350,15 +372,17 @@ def planet_times_s(phot: PlanetPhotometry, contrast: ContrastProfiles, floor_fra
     """Detection and characterisation exposure times [s] of every kept planet.
 
     Characterisation times are only computed for planets detectable within
-    ``max_detection_s`` (inf elsewhere): the others are never characterised.
+    ``max_detection_s`` (inf elsewhere): the others are never characterised; all are inf
+    for a detection-only photometry (``characterisation=False``).
     """
     check_in_range("floor_fraction", floor_fraction, 0.0, None)
     prof = contrast.profile_of_star[phot.star_index]
     t_det = _times(phot.detection, contrast.log_detection, prof, floor_fraction)
     idx = np.flatnonzero(t_det <= max_detection_s)
     t_char = np.full(t_det.shape, np.inf)
-    t_char[idx] = _times(phot.characterisation, contrast.log_characterisation, prof,
-                         floor_fraction, idx)
+    if phot.characterisation is not None:
+        t_char[idx] = _times(phot.characterisation, contrast.log_characterisation, prof,
+                             floor_fraction, idx)
     return t_det, t_char
 
 

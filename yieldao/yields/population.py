@@ -13,7 +13,7 @@ convention) and the orbital phase uniformly.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -63,6 +63,12 @@ class EECPopulation:
 
     def __len__(self) -> int:
         return int(self.star_index.size)
+
+    def take(self, keep: np.ndarray) -> "EECPopulation":
+        """The population of the entries ``keep`` (boolean mask over the entries; keep
+        every epoch of a planet or none, as the entries are planet-major)."""
+        return replace(self, **{f.name: getattr(self, f.name)[keep] for f in fields(self)
+                                if isinstance(getattr(self, f.name), np.ndarray)})
 
 
 _CHUNK_STARS = 128  # fixed, so that a seed always gives the same planets

@@ -29,7 +29,7 @@ from .completeness import (ContrastProfiles, PlanetPhotometry, completeness_curv
                            contrast_profiles, field_of_view_arcsec, planet_photometry,
                            planet_times_s)
 from .optimizer import Allocation, allocate
-from .population import EECPopulation, draw_eec_population
+from .population import draw_eec_population
 
 __all__ = ["YieldSetup", "ScenarioResult", "prepare", "run_scenarios", "allocation_table",
            "summary_table", "grid_convergence", "SCENARIOS"]
@@ -79,8 +79,9 @@ def _check_same_optics(a: ContrastMap, b: ContrastMap) -> None:
                              "must describe the same coronagraph")
 
 
-def _prune(catalog, pop: EECPopulation, cmaps, floor_min, p) -> tuple:
-    """Drop planets that no scenario can detect within the longest allowed exposure.
+def _prune(catalog, phot: PlanetPhotometry, cmaps, floor_min, p) -> np.ndarray:
+    """Entries (planet x epoch) of planets that some scenario can detect within the longest
+    allowed exposure, from the detection photometry ``phot`` of the whole population.
 
     Exact, not an approximation: the detection time increases with the raw contrast and
     with the floor fraction, so a planet too faint for the elementwise-minimum contrast
@@ -90,14 +91,10 @@ def _prune(catalog, pop: EECPopulation, cmaps, floor_min, p) -> tuple:
     best = np.minimum.reduce([m.raw_contrast.min(axis=0) for m in cmaps]
                              + [cm0.static_contrast])
     best_map = cm0.with_magnitude_grid(np.zeros(1), best[None, :], static_contrast=best)
-    phot = planet_photometry(catalog, best_map, p, population=pop)
     prof = contrast_profiles(best_map, len(catalog), static=True, p=p)
     t_det, _ = planet_times_s(phot, prof, floor_min, max_detection_s=0.0)  # t_det only
-    ne = pop.n_epochs  # keep a planet with all its epochs if any epoch is detectable
-    keep = np.repeat((t_det <= p.max_single_observation_s).reshape(-1, ne).any(axis=1), ne)
-    fields = {f.name: getattr(pop, f.name)[keep] for f in dataclasses.fields(pop)
-              if isinstance(getattr(pop, f.name), np.ndarray)}
-    return dataclasses.replace(pop, **fields), int((~keep).sum())
+    ne = phot.n_epochs  # keep a planet with all its epochs if any epoch is detectable
+    return np.repeat((t_det <= p.max_single_observation_s).reshape(-1, ne).any(axis=1), ne)
 
 
 def prepare(contrast_map: ContrastMap, *, catalog: StarCatalog | None = None,
@@ -120,8 +117,16 @@ def prepare(contrast_map: ContrastMap, *, catalog: StarCatalog | None = None,
     pop = draw_eec_population(cat, params, field_arcsec=field_of_view_arcsec(params),
                               n_epochs=params.detection_epochs)
     maps = [contrast_map] + ([no_ao_map] if no_ao_map is not None else [])
-    pop, pruned = _prune(cat, pop, maps, min(floors), params)
-    phot = planet_photometry(cat, contrast_map, params, population=pop)
+    # the detection terms are computed once, for every planet, and restricted to the kept
+    # ones (the same values: elementwise per planet); the characterisation terms only
+    # for the kept planets
+    found = planet_photometry(cat, contrast_map, params, population=pop,
+                              characterisation=False)
+    keep = _prune(cat, found, maps, min(floors), params)
+    pruned = int((~keep).sum())
+    pop = pop.take(keep)
+    phot = planet_photometry(cat, contrast_map, params, population=pop,
+                             detection=found.detection.take(keep))
     return YieldSetup(catalog=cat, photometry=phot, contrast_map=contrast_map,
                       no_ao_map=no_ao_map, params=params, n_planets_pruned=pruned)
 
