@@ -14,15 +14,50 @@
 from __future__ import annotations
 
 import numba
+import numpy as np
 
-__all__ = ["compiled"]
+__all__ = ["compiled", "array", "scalar", "precompile"]
 
 
-def compiled(fn):
+def array(dtype, ndim: int, readonly: bool = False):
+    """numba type of a C-contiguous ``ndim``-D array of ``dtype`` (``readonly`` for numpy's
+    non-writeable arrays, e.g. cached lookup tables): the parts of a kernel's
+    :func:`compiled` signature."""
+    return numba.types.Array(numba.from_dtype(np.dtype(dtype)), ndim, "C", readonly=readonly)
+
+
+def scalar(dtype):
+    """numba type of a scalar of ``dtype`` (a part of a :func:`compiled` signature)."""
+    return numba.from_dtype(np.dtype(dtype))
+
+
+def compiled(fn=None, *, signature: tuple | None = None):
     """Decorator: ``fn`` compiled by numba with the package's options (module notes;
-    no bounds checks: the callers pass arrays of the documented shapes)."""
-    opts = dict(nogil=True, error_model="numpy", boundscheck=False)
-    try:
-        return numba.njit(cache=True, **opts)(fn)
-    except RuntimeError:          # "cannot cache function ...: no locator available"
-        return numba.njit(cache=False, **opts)(fn)
+    no bounds checks: the callers pass arrays of the documented shapes).
+
+    Compilation stays lazy (at the first call). ``signature``, the argument types of the
+    kernel's one specialisation (:func:`array`, :func:`scalar`), lets
+    :func:`precompile` compile it ahead of the first call; it is the
+    ``yieldao_signature`` attribute of the returned dispatcher.
+    """
+    def build(f):
+        opts = dict(nogil=True, error_model="numpy", boundscheck=False)
+        try:
+            kernel = numba.njit(cache=True, **opts)(f)
+        except RuntimeError:      # "cannot cache function ...: no locator available"
+            kernel = numba.njit(cache=False, **opts)(f)
+        kernel.yieldao_signature = None if signature is None else tuple(signature)
+        return kernel
+    return build if fn is None else build(fn)
+
+
+def precompile(kernels) -> None:
+    """Compile each kernel for its declared signature, or load it from numba's on-disk
+    cache (where another process may have written it): a process that runs this before
+    starting workers that call the kernels spares each of them the compilation (~1-3 s
+    per kernel in a new environment). Kernels already compiled, or without a signature,
+    are left as they are."""
+    for kernel in kernels:
+        sig = getattr(kernel, "yieldao_signature", None)
+        if sig is not None and not kernel.signatures:
+            kernel.compile(sig)

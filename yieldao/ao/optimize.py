@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .._jit import compiled
+from .._jit import array, compiled
 from ..defaults import LoopParams
 from ..errors import InputError, check_choice, check_finite, check_positive
 from .stability import acceptable
@@ -211,7 +211,9 @@ def _trig(grid: EvaluationGrid, n: int, delay_frames: float):
 _KERNEL_BLOCK = 256
 
 
-@compiled
+@compiled(signature=(*[array(np.float64, 2)] * 4, *[array(np.float64, 1)] * 3,
+                     array(np.float64, 2), array(np.int64, 1), array(np.float64, 1),
+                     array(np.float64, 2), array(np.float64, 1)))
 def _integrals_kernel(a_t, b_t, cos, sin, pr, pi_, q2, pw_t, rows, wn, e_psd, e_noise):
     """Compiled core of :func:`transfer_integrals` (numba, no fast-math).
 
@@ -301,6 +303,10 @@ def _integrals_kernel(a_t, b_t, cos, sin, pr, pi_, q2, pw_t, rows, wn, e_psd, e_
                     e_psd[r, s + c] = sp[r, c]
             else:
                 e_psd[0, s + c] = s1[c]
+
+
+#: Compiled kernels of this module (for :func:`yieldao._jit.precompile`).
+KERNELS = (_integrals_kernel,)
 
 
 def transfer_integrals(grid: EvaluationGrid, a, b, delay_frames: float = 1.0,

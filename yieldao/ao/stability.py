@@ -35,7 +35,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .._jit import compiled
+from .._jit import array, compiled, scalar
 from ..errors import InputError, UnstableControllerError, check_finite, check_positive
 from .transfer import _plant, _zpowers, open_loop
 
@@ -258,7 +258,7 @@ def characteristic_coefficients(a, b, delay_frames: float = 1.0) -> np.ndarray:
     return c[..., :deg + 1]
 
 
-@compiled
+@compiled(signature=(array(np.float64, 2), scalar(np.float64), array(np.bool_, 1)))
 def _schur_cohn_kernel(c, radius, ok):
     """``ok[i]``: every root of ``sum_k c[i, k] z^(K - k)`` has modulus < ``radius``.
 
@@ -295,7 +295,10 @@ def _schur_cohn_kernel(c, radius, ok):
         ok[i] = stable
 
 
-@compiled
+@compiled(signature=(array(np.float64, 2), array(np.float64, 2),
+                     array(np.float64, 2, readonly=True), array(np.float64, 2, readonly=True),
+                     array(np.float64, 1), array(np.float64, 1), scalar(np.float64), scalar(np.float64),
+                     array(np.bool_, 1)))
 def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase_margin_deg,
                     ok):
     """Compiled margin test of :func:`acceptable` (numba, no fast-math), per controller.
@@ -381,6 +384,10 @@ def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase
             m_prev = logm
             ph_prev = ph
             ang_prev = ang
+
+
+#: Compiled kernels of this module (for :func:`yieldao._jit.precompile`).
+KERNELS = (_schur_cohn_kernel, _margins_kernel)
 
 
 def acceptable(period_s, a, b, delay_frames: float = 1.0, min_gain_margin: float = 2.5,

@@ -27,6 +27,9 @@ from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from .._io import NpzCache, atomic_path, content_key
+from .._jit import precompile
+from ..ao import optimize as ao_optimize
+from ..ao import stability as ao_stability
 from ..ao.plots import plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions
 from ..ao.products import write_residuals_csv
 from ..ao.rates import NOISE_MODELS, rate_crossover
@@ -35,10 +38,14 @@ from ..ao.wfs import pixel_flux_ph_s, pupil_pixel_count
 from ..contrast.products import map_from_arrays, map_to_arrays
 from ..defaults import CONTROLLED_MODES, PM, Config
 from ..errors import InputError
-from ..wavefront import band_variance_fraction, modes_table, series_modes
+from ..wavefront import band_variance_fraction, modes_table
+from ..wavefront import products as wavefront_products
+from ..wavefront import series_modes
 from ..wavefront.pca import implied_sample_count, isotropic_mode_fractions
 from ..wavefront.plots import plot_modes, plot_psds
 from ..wavefront.pupil import make_luvoir_a_pupil
+from ..yields import completeness as yields_completeness
+from ..yields import optimizer as yields_optimizer
 from ..yields.plots import plot_relative_yield, plot_targets
 from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary_table
 from .contrast_outputs import write_contrast_outputs
@@ -705,6 +712,11 @@ def _scenarios_cached(cfg: Config, s: DemoSettings, mags, cache: str) -> bool:
 
 
 # ----------------------------------------------------------------------------- main
+#: The compiled kernels the demo's processes call, in the order they first need them.
+DEMO_KERNELS = (wavefront_products.KERNELS + ao_optimize.KERNELS + ao_stability.KERNELS
+                + yields_completeness.KERNELS + yields_optimizer.KERNELS)
+
+
 def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSettings(),
              progress: bool = True) -> DemoResults:
     """Run the whole pipeline; write CSV tables, PNG figures and ``report.md``.
@@ -739,6 +751,11 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         # stage and runs beside all of them (the pool takes jobs in submission order)
         series = wavefront_jobs(config, settings, cache, jobs)
         check = jobs.submit(validation_stage, out, config, settings, cache)
+        if not warm:
+            # while the workers start and compute the series, this process compiles every
+            # kernel into numba's on-disk cache (or loads it), so that the workers load
+            # them instead of each compiling them (~8 s per process in a new environment)
+            precompile(DEMO_KERNELS)
         # once the series are in the cache, the pool starts the predictive designs and the
         # Kalman controller of Fig. 7 (the AO stage's one optimisation that no contrast
         # scenario shares; into the residual cache) while this process draws Figs. 1-2

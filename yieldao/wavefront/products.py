@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._jit import compiled
+from .._jit import array, compiled
 from ..errors import InputError, check_finite, check_positive, check_shape
 
 __all__ = ["Pupil", "OPDSeries", "ModalBasis", "ModalPSD"]
@@ -76,7 +76,7 @@ class Pupil:
                            minlength=self.n_segments) * self.pixel_scale_m ** 2
 
 
-@compiled
+@compiled(signature=(array(np.float32, 2), array(np.bool_, 1)))
 def _scan_cube(frames, inside):
     """One pass over an OPD cube (n_frames, n_pixels) with its pupil ``inside``
     (n_pixels,) bool: the number of frames with a non-finite value inside the pupil, the
@@ -100,6 +100,10 @@ def _scan_cube(frames, inside):
                 first = i
             n_bad += 1
     return n_bad, first, outside_nonzero
+
+
+#: Compiled kernels of this module (for :func:`yieldao._jit.precompile`).
+KERNELS = (_scan_cube,)
 
 
 @dataclass(frozen=True)

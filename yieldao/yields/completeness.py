@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._jit import compiled
+from .._jit import array, compiled, scalar
 from ..contrast.products import ContrastMap
 from ..defaults import ARCSEC_PER_RAD, YieldParams
 from ..errors import InputError, check_in_range
@@ -349,7 +349,9 @@ def _times(terms: _BandTerms, logc: np.ndarray, prof_planet: np.ndarray,
     return out
 
 
-@compiled
+@compiled(signature=(array(np.int32, 1), array(np.float64, 1), array(np.int64, 1),
+                     array(np.float64, 2), *[array(np.float64, 1)] * 4, array(np.bool_, 1),
+                     scalar(np.float64), scalar(np.float64), array(np.int64, 1), array(np.float64, 1)))
 def _times_kernel(i0, w, prof, logc, cr_p, b0, leak, nf, usable, floor_fraction, snr, idx,
                   out):
     """``out[j]``: exposure time of planet ``idx[j]`` (inf outside the IWA-OWA); the same
@@ -365,6 +367,10 @@ def _times_kernel(i0, w, prof, logc, cr_p, b0, leak, nf, usable, floor_fraction,
         c = np.exp((1 - w[i]) * logc[r, k] + w[i] * logc[r, k + 1])
         out[j] = exposure_time_one(cr_p[i], b0[i] + leak[i] * c, nf[i] * floor_fraction * c,
                                    snr)
+
+
+#: Compiled kernels of this module (for :func:`yieldao._jit.precompile`).
+KERNELS = (_times_kernel,)
 
 
 def planet_times_s(phot: PlanetPhotometry, contrast: ContrastProfiles, floor_fraction: float,

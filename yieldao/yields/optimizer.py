@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import compiled
+from .._jit import array, compiled
 from .._solvers import quiet_highs
 from ..defaults import SECONDS_PER_DAY, SECONDS_PER_YEAR, YieldParams
 from ..errors import InputError, check_choice, check_finite
@@ -107,7 +107,7 @@ def concave_envelope(cost, value):
     return hull[:_envelope_kernel(c, v, hull)].copy()
 
 
-@compiled
+@compiled(signature=(array(np.float64, 1), array(np.float64, 1), array(np.int64, 1)))
 def _envelope_kernel(c, v, hull):
     """Monotone-chain upper hull from the origin (:func:`concave_envelope`), compiled:
     writes the vertex indices into ``hull`` and returns their number. The comparisons are
@@ -131,6 +131,10 @@ def _envelope_kernel(c, v, hull):
         hull[n] = k
         n += 1
     return n
+
+
+#: Compiled kernels of this module (for :func:`yieldao._jit.precompile`).
+KERNELS = (_envelope_kernel,)
 
 
 def _prepare(curves: CompletenessCurves, cap_s: float, budget_s: float):
