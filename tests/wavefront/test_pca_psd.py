@@ -133,3 +133,17 @@ def test_series_modes_cache_returns_identical_products(tmp_path):
     b3, _ = series_modes("B", cfg, n_modes=8, seed=1, cache_dir=tmp_path)
     assert len(list(tmp_path.glob("modes-*.npz"))) == 2
     assert b3.coefficients_m.tobytes() != b1.coefficients_m.tobytes()
+
+
+def test_series_modes_of_a_given_series_equal_those_it_generates():
+    """``series=`` (the caller's series, decomposed instead of generated again) gives the
+    products of the generated series bit for bit."""
+    from yieldao.config import apply_overrides
+    from yieldao.defaults import Config
+    from yieldao.wavefront import get_series, series_modes
+    cfg = apply_overrides(Config(), ["series.n_frames=600", "series.n_pixels=32"])
+    b1, p1 = series_modes("B", cfg, n_modes=8)
+    b2, p2 = series_modes("B", cfg, n_modes=8, series=get_series("B", cfg))
+    for name in ("modes", "coefficients_m", "variance_fraction"):
+        np.testing.assert_array_equal(getattr(b1, name), getattr(b2, name))
+    np.testing.assert_array_equal(p1.psd_m2_per_hz, p2.psd_m2_per_hz)

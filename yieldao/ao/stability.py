@@ -297,8 +297,8 @@ def _schur_cohn_kernel(c, radius, ok):
 
 @compiled(signature=(array(np.float64, 2), array(np.float64, 2),
                      array(np.float64, 2, readonly=True), array(np.float64, 2, readonly=True),
-                     array(np.float64, 1), array(np.float64, 1), scalar(np.float64), scalar(np.float64),
-                     array(np.bool_, 1)))
+                     array(np.float64, 1), array(np.float64, 1), scalar(np.float64),
+                     scalar(np.float64), array(np.bool_, 1)))
 def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase_margin_deg,
                     ok):
     """Compiled margin test of :func:`acceptable` (numba, no fast-math), per controller.

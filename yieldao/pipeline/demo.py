@@ -412,7 +412,7 @@ def contrast_stage(out: Path, cfg: Config, s: DemoSettings, mags, cache: str,
     """The contrast sweep (:func:`contrast_maps`) and its tables and figures
     (:func:`contrast_outputs`); returns (maps, by, comparison, summary)."""
     maps, by = contrast_maps(cfg, s, mags, cache, progress, jobs, designs)
-    return (maps, by) + contrast_outputs(out, cfg, s, mags, maps, by)
+    return (maps, by) + contrast_outputs(out, cfg, s, mags, maps)
 
 
 def contrast_maps(cfg: Config, s: DemoSettings, mags, cache: str, progress: bool = True,
@@ -439,14 +439,20 @@ def contrast_maps(cfg: Config, s: DemoSettings, mags, cache: str, progress: bool
         done = run_sweep(tasks, scenario_sweep_compute, Path(cache) / "scenarios",
                          desc="contrast scenarios", **sweep)
     maps = {t.scenario: map_from_arrays(r) for t, r in done.items()}
-    by = {(sc.series, sc.controller, sc.rates_hz, sc.n_pix): m for sc, m in maps.items()}
-    return maps, by
+    return maps, _by_key(maps)
 
 
-def contrast_outputs(out: Path, cfg: Config, s: DemoSettings, mags, maps, by):
+def _by_key(maps: dict) -> dict:
+    """The maps by (series, controller, rates, n_pix), the key :func:`_paper` reads."""
+    return {(sc.series, sc.controller, sc.rates_hz, sc.n_pix): m for sc, m in maps.items()}
+
+
+def contrast_outputs(out: Path, cfg: Config, s: DemoSettings, mags, maps):
     """Maps, profiles and Figs. 10, 12-13 (``out/contrast``), the A/B/C table and the
-    :class:`ContrastSummary`; returns (comparison table, summary)."""
+    :class:`ContrastSummary` of the maps of :func:`contrast_maps`; returns (comparison
+    table, summary)."""
     _, fig12, fig13 = contrast_scenarios(mags, s)
+    by = _by_key(maps)
     cdir = out / "contrast"
     cdir.mkdir(exist_ok=True)
     write_contrast_outputs(maps, cdir, fig12=fig12, fig13=fig13[:1], config=cfg)
@@ -770,7 +776,7 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         # which then come from the shared residual cache; the order changes no number
         maps, by = contrast_maps(config, settings, mags, cache, progress, jobs, designs)
         runs = yield_runs(config, settings, by, cache, jobs)   # on the pool meanwhile
-        comparison, contrast = contrast_outputs(out, config, settings, mags, maps, by)
+        comparison, contrast = contrast_outputs(out, config, settings, mags, maps)
         stages.done("contrast")
         lqg.result()
         ao = ao_stage(out, config, settings, products, mags, cache)

@@ -204,7 +204,7 @@ def run_validation(series_name: str, controllers, magnitudes, out_dir,
     # the wavefront stage's PCA of the same series (cached in ``cache_dir`` when it ran
     # first, as in the demo), not a second decomposition
     basis, psd = series_modes(series_name, config, seed=s.seed, n_modes=n_modes,
-                              cache_dir=cache_dir)
+                              cache_dir=cache_dir, series=series)
     n_ctrl = s.n_controlled or CONTROLLED_MODES.get(series_name, 10)
     n_ctrl = min(n_ctrl, basis.n_modes)
     n = basis.mask.shape[0]

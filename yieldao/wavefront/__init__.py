@@ -70,11 +70,14 @@ def get_series(name_or_path: str, config: Config = Config(), *, seed: int = 0,
 
 def series_modes(name_or_path: str, config: Config = Config(), *, seed: int = 0,
                  n_modes: int | None = None, rms_scale: float = 1.0,
-                 cache_dir=None) -> tuple[ModalBasis, ModalPSD]:
+                 cache_dir=None, series: OPDSeries | None = None
+                 ) -> tuple[ModalBasis, ModalPSD]:
     """PCA basis and one-sided modal PSDs of a series, cached on disk when ``cache_dir``.
 
     The cache key holds the series name (or the file's bytes hash), the seed, the
     ``config.series`` parameters, ``n_modes``, ``rms_scale`` and the package version.
+    ``series``: that series, when the caller has it already (:func:`get_series` of the
+    same arguments), decomposed on a cache miss instead of being generated or read again.
     """
     n_modes = n_modes or config.series.n_modes
     key_src = name_or_path
@@ -96,7 +99,8 @@ def series_modes(name_or_path: str, config: Config = Config(), *, seed: int = 0,
         psd = ModalPSD(got["freq_hz"], got["psd_m2_per_hz"], float(got["sample_rate_hz"]),
                        name=str(got["name"]), method=str(got["method"]))
         return basis, psd
-    series = get_series(name_or_path, config, seed=seed, rms_scale=rms_scale)
+    if series is None:
+        series = get_series(name_or_path, config, seed=seed, rms_scale=rms_scale)
     basis = pca_decompose(series, n_modes=min(n_modes, series.n_frames))
     del series
     psd = modal_psd(basis)

@@ -13,7 +13,7 @@ star (:func:`contrast_profiles`), so the LGS magnitude sweep is cheap.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -62,9 +62,8 @@ class _BandTerms:
         """The terms of the entries ``keep`` (a boolean mask or indices): each term is
         elementwise per planet, so they equal the terms computed for those entries alone,
         bit for bit."""
-        return _BandTerms(cr_p=self.cr_p[keep], b0=self.b0[keep], leak=self.leak[keep],
-                          nf=self.nf[keep], usable=self.usable[keep], i0=self.i0[keep],
-                          w=self.w[keep], snr=self.snr)
+        return replace(self, **{f.name: getattr(self, f.name)[keep] for f in fields(self)
+                                if isinstance(getattr(self, f.name), np.ndarray)})
 
 
 @dataclass(frozen=True)
@@ -351,7 +350,8 @@ def _times(terms: _BandTerms, logc: np.ndarray, prof_planet: np.ndarray,
 
 @compiled(signature=(array(np.int32, 1), array(np.float64, 1), array(np.int64, 1),
                      array(np.float64, 2), *[array(np.float64, 1)] * 4, array(np.bool_, 1),
-                     scalar(np.float64), scalar(np.float64), array(np.int64, 1), array(np.float64, 1)))
+                     scalar(np.float64), scalar(np.float64), array(np.int64, 1),
+                     array(np.float64, 1)))
 def _times_kernel(i0, w, prof, logc, cr_p, b0, leak, nf, usable, floor_fraction, snr, idx,
                   out):
     """``out[j]``: exposure time of planet ``idx[j]`` (inf outside the IWA-OWA); the same
