@@ -7,9 +7,12 @@ diameter ``D`` (pixel pitch ``D/n``); focal-plane coordinates are in units of la
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
-__all__ = ["centered_coords", "mft_matrices", "mft", "imft", "fourier_matrix"]
+__all__ = ["centered_coords", "mft_matrices", "mft", "imft", "fourier_matrix",
+           "SandwichOperator", "to_batch_last", "from_batch_last"]
 
 
 def centered_coords(n: int, pitch: float = 1.0) -> np.ndarray:
@@ -77,3 +80,138 @@ def fourier_matrix(u_lod: np.ndarray, x_d: np.ndarray, dx_d: float) -> np.ndarra
     """
     return np.exp(-2j * np.pi * np.outer(np.asarray(u_lod, float),
                                          np.asarray(x_d, float))) * dx_d
+
+
+def _real_dtype(dtype) -> type:
+    return np.float32 if np.dtype(dtype) == np.complex64 else np.float64
+
+
+@dataclass(frozen=True)
+class SandwichOperator:
+    """``M_k X_k M_k^T`` for a stack of 2-D Fourier matrices ``M_k`` (one per wavelength).
+
+    Every propagation of the compact coronagraph is such a "sandwich" (the same 1-D MFT
+    on both axes). The stack of planes is held *batch-last*, ``(K, q, q, n)``: each
+    product is then one matrix product over ``n`` planes at once, and no plane is copied
+    between the two axes but once.
+
+    Folding. The MFT between two grids centred on zero (:func:`centered_coords`) with an
+    even number of samples each is conjugate-symmetric along both axes,
+    ``M[::-1, :] = M[:, ::-1] = conj(M)``: its real part ``R`` (cosines) is even and its
+    imaginary part ``I`` (sines) odd. With ``v_e = v[h:] + v[h-1::-1]`` and
+    ``v_o = v[h:] - v[h-1::-1]`` (``h = q/2``, ``g = p/2``) and the quadrants
+    ``R_+ = R[g:, h:]``, ``I_+ = I[g:, h:]``::
+
+        (M v)[g:]      = R_+ v_e + i I_+ v_o
+        (M v)[g-1::-1] = R_+ v_e - i I_+ v_o
+
+    i.e. two real products of a quarter of the size replace one complex product, a
+    quarter of the arithmetic: the same numbers to rounding (the folded sums even have
+    fewer terms). A stack without that exact symmetry (odd sizes, a shifted grid) uses
+    the plain complex products; :attr:`folded` says which.
+
+    Parameters
+    ----------
+    matrices : (K, p, q) complex array
+    """
+
+    matrices: np.ndarray
+    folded: bool = field(init=False)
+    _quadrants: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        m = np.asarray(self.matrices)
+        if m.ndim != 3 or not np.iscomplexobj(m):
+            raise ValueError(f"matrices must be a complex (K, p, q) stack, got {m.dtype} "
+                             f"{m.shape}")
+        k, p, q = m.shape
+        folded = (p % 2 == 0 and q % 2 == 0 and np.array_equal(m[:, ::-1, :], m.conj())
+                  and np.array_equal(m[:, :, ::-1], m.conj()))
+        quads = ()
+        if folded:
+            g, h = p // 2, q // 2
+            quads = (np.ascontiguousarray(m.real[:, g:, h:]),
+                     np.ascontiguousarray(m.imag[:, g:, h:]))
+        object.__setattr__(self, "matrices", m)
+        object.__setattr__(self, "folded", bool(folded))
+        object.__setattr__(self, "_quadrants", quads)
+
+    @property
+    def shape(self) -> tuple:
+        """(K, p, q): planes, output and input samples per axis."""
+        return self.matrices.shape
+
+    def _one_axis(self, k: int, v: np.ndarray, out: np.ndarray, cast) -> None:
+        """``out = M_k @ v`` over the leading axis of ``v`` (q, ...) into ``out`` (p, ...)."""
+        q = v.shape[0]
+        n = v.size // q
+        if not self.folded:
+            np.dot(cast(self.matrices[k]), v.reshape(q, n), out=out.reshape(-1, n))
+            return
+        rdt = _real_dtype(v.dtype)
+        re_q, im_q = (cast(a[k]) for a in self._quadrants)
+        h, g = q // 2, re_q.shape[0]
+        top, bottom = v[h:], v[h - 1::-1]
+        even = np.dot(re_q, (top + bottom).reshape(h, n).view(rdt)).view(v.dtype)
+        odd = np.dot(im_q, (top - bottom).reshape(h, n).view(rdt)).view(v.dtype)
+        odd *= 1j
+        flat = out.reshape(2 * g, n)
+        np.add(even, odd, out=flat[g:])
+        np.subtract(even, odd, out=flat[g - 1::-1])
+
+    def swapped(self, x: np.ndarray) -> np.ndarray:
+        """``(M_k x_k M_k^T)^T`` for batch-last planes: (K, q, q, n) -> (K, p, p, n).
+
+        The two grid axes of the result are swapped (row index last but one becomes the
+        column index): applying a second operator swaps them back, so a chain of an even
+        number of products needs no transpose, and a mask applied between two products
+        is applied transposed. ``x`` is complex64 (computed in single precision) or
+        complex128.
+        """
+        x = np.ascontiguousarray(x)
+        k_n, p, q = self.shape
+        if x.ndim != 4 or x.shape[:3] != (k_n, q, q):
+            raise ValueError(f"planes must be (K, q, q, n) = ({k_n}, {q}, {q}, n), got "
+                             f"{x.shape}")
+        dt = np.result_type(x.dtype, np.complex64)
+        x = x.astype(dt, copy=False)
+        if dt == np.complex64:
+            def cast(a):
+                return a.astype(np.float32 if a.dtype.kind == "f" else np.complex64)
+        else:
+            def cast(a):
+                return a
+        n = x.shape[-1]
+        out = np.empty((k_n, p, p, n), dt)
+        rows = np.empty((p, q, n), dt)
+        for k in range(k_n):
+            self._one_axis(k, x[k], rows, cast)                 # rows transformed
+            cols = np.ascontiguousarray(rows.transpose(1, 0, 2))  # (q cols, p rows, n)
+            self._one_axis(k, cols, out[k], cast)              # (p cols, p rows, n)
+        return out
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """``M_k x[..., k, :, :] M_k^T`` for planes (..., K, q, q) -> (..., K, p, p)."""
+        x = np.asarray(x)
+        k_n, p, q = self.shape
+        if x.ndim < 3 or x.shape[-3:] != (k_n, q, q):
+            raise ValueError(f"planes must end with (K, q, q) = ({k_n}, {q}, {q}), got "
+                             f"{x.shape}")
+        lead = x.shape[:-3]
+        y = self.swapped(to_batch_last(x))
+        return from_batch_last(y, lead, swapped=True)
+
+
+def to_batch_last(x: np.ndarray) -> np.ndarray:
+    """Planes (..., K, a, b) -> C-contiguous (K, a, b, n) (n = product of the lead axes)."""
+    k_n, a, b = x.shape[-3:]
+    return np.ascontiguousarray(np.moveaxis(x.reshape((-1, k_n, a, b)), 0, -1))
+
+
+def from_batch_last(y: np.ndarray, lead: tuple, swapped: bool = False) -> np.ndarray:
+    """Inverse of :func:`to_batch_last` (``swapped``: the grid axes of ``y`` are swapped,
+    as :meth:`SandwichOperator.swapped` returns them)."""
+    y = np.moveaxis(y, -1, 0)
+    if swapped:
+        y = y.swapaxes(-1, -2)
+    return np.ascontiguousarray(y).reshape(tuple(lead) + y.shape[1:])

@@ -101,3 +101,24 @@ def test_bad_inputs_raise_input_error(pupil128):
         model.field_sensitivities(np.full((1, 128, 128), np.inf))
     with pytest.raises(InputError, match="modes"):
         model.field_sensitivities(np.zeros((128, 128)))
+
+
+def test_propagation_equals_the_matrix_products_written_out(pupil128):
+    # the model's folded batch-last products (SandwichOperator) against the propagation
+    # written out with einsum: Babinet mask plane, Lyot stop, science plane
+    model = make_aplc(pupil128, None, CoronagraphParams())
+    assert all(op.folded for op in model.operators)      # every grid centred and even
+    rng = np.random.default_rng(4)
+    opd = rng.standard_normal((2,) + pupil128.shape) * 1e-9
+    k = 2 * np.pi / model.wavelengths_m
+    field = model.entrance * np.exp(1j * k[:, None, None] * opd[:, None])
+    hole = np.einsum("kma,skab,knb->skmn", model.a_fpm, field, model.a_fpm,
+                     optimize=True) * model.fpm_mask
+    lyot = (field - np.einsum("kam,skmn,kbn->skab", model.b_fpm, hole, model.b_fpm,
+                                   optimize=True)) * model.lyot
+    image = np.einsum("kua,skab,kvb->skuv", model.a_img, lyot, model.a_img, optimize=True)
+    image /= model.peak_amplitude[:, None, None]
+    np.testing.assert_allclose(model.lyot_plane(field), lyot, rtol=0,
+                               atol=1e-13 * np.abs(lyot).max())
+    np.testing.assert_allclose(model.propagate_opd(opd), image, rtol=0,
+                               atol=1e-13 * np.abs(image).max())

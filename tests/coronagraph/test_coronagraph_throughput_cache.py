@@ -7,7 +7,8 @@ from scipy.special import j0, j1
 
 from yieldao.coronagraph.aplc import make_aplc
 from yieldao.coronagraph.apodizer import load_apodizer, resample_area, write_apodizer
-from yieldao.coronagraph.sensitivity import CACHE_NAME, compute_sensitivity
+from yieldao.coronagraph.sensitivity import (CACHE_NAME, PHOTOMETRY_CACHE_NAME,
+                                             compute_sensitivity)
 from yieldao.coronagraph.throughput import core_throughput
 from yieldao.defaults import CoronagraphParams
 from yieldao.errors import InputError
@@ -72,6 +73,29 @@ def test_sensitivity_cache_is_reused_and_corrupt_files_recomputed(tmp_path):
                                 dataclasses.replace(p, fpm_radius_mas=30.0), **kw)
     assert len(list(tmp_path.glob(f"{CACHE_NAME}-*.npz"))) == 2
     assert not np.allclose(other.e0, first.e0)
+
+
+def test_photometry_is_computed_once_for_every_mode_set(tmp_path):
+    # the throughput curves do not depend on the modes: two mode sets of one pupil share
+    # one photometry entry, and the cached sensitivity equals an uncached computation
+    pupil = disk_pupil(32, 0.9)
+    modes = orthonormal_modes(pupil, 3)
+    p = dataclasses.replace(CoronagraphParams(), n_wavelengths=2)
+    kw = dict(separations_lod=[0.0, 5.0])
+    two = compute_sensitivity(pupil, modes[:2], None, p, cache_dir=tmp_path, **kw)
+    phot = list(tmp_path.glob(f"{PHOTOMETRY_CACHE_NAME}-*.npz"))
+    assert len(phot) == 1
+    stamp = phot[0].stat().st_mtime_ns
+    three = compute_sensitivity(pupil, modes, None, p, cache_dir=tmp_path, **kw)
+    assert phot[0].stat().st_mtime_ns == stamp                   # read, not rewritten
+    assert len(list(tmp_path.glob(f"{CACHE_NAME}-*.npz"))) == 2
+    fresh = compute_sensitivity(pupil, modes, None, p, **kw)
+    for field in ("core_throughput", "core_area_lod2", "sky_throughput", "e0", "de_per_m"):
+        np.testing.assert_array_equal(getattr(three, field), getattr(fresh, field))
+    np.testing.assert_array_equal(two.core_throughput, fresh.core_throughput)
+    # another separation grid is another photometry entry
+    compute_sensitivity(pupil, modes[:2], None, p, cache_dir=tmp_path, separations_lod=[5.0])
+    assert len(list(tmp_path.glob(f"{PHOTOMETRY_CACHE_NAME}-*.npz"))) == 2
 
 
 def test_user_apodizer_is_resampled_by_area(tmp_path):

@@ -32,10 +32,12 @@ Choices where the paper is silent (defaults in :class:`yieldao.defaults.Coronagr
 from __future__ import annotations
 
 from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 
 import numpy as np
 
-from .._fourier import centered_coords, fourier_matrix
+from .._fourier import (SandwichOperator, centered_coords, fourier_matrix, from_batch_last,
+                        to_batch_last)
 from ..defaults import LUVOIR_A_DIAMETER_M, MAS_PER_RAD, CoronagraphParams
 from ..errors import InputError, check_finite, check_in_range, check_integer, check_positive
 
@@ -105,25 +107,6 @@ def dark_hole_mask(u_lod: np.ndarray, inner_lod: float, outer_lod: float) -> np.
     return (r >= inner_lod) & (r <= outer_lod)
 
 
-def _sandwich(a: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``a[k] @ x[..., k, :, :] @ a[k].T`` for every wavelength k, as two large GEMMs.
-
-    a : (K, p, q); x : (..., K, q, q) -> (..., K, p, p). Broadcasting ``a @ x @ a.T``
-    over the stack is ~15x slower in numpy (non-contiguous batched BLAS calls), hence the
-    flattening: the stack is folded into the matrix dimension of each product.
-    """
-    lead = x.shape[:-3]
-    n_wl, p, q = a.shape
-    xk = np.moveaxis(x.reshape((-1, n_wl, q, q)), 1, 0)      # (K, B, q, q)
-    b = xk.shape[1]
-    out = np.empty((n_wl, b, p, p), np.result_type(a, x))
-    for k in range(n_wl):
-        y = (xk[k].reshape(b * q, q) @ a[k].T).reshape(b, q, p)
-        y = np.ascontiguousarray(y.transpose(1, 0, 2)).reshape(q, b * p)
-        out[k] = (a[k] @ y).reshape(p, b, p).transpose(1, 0, 2)
-    return np.moveaxis(out, 0, 1).reshape(lead + (n_wl, p, p))
-
-
 @dataclass(frozen=True)
 class APLC:
     """A compact APLC with its propagation matrices precomputed for every wavelength.
@@ -165,6 +148,13 @@ class APLC:
     b_fpm: np.ndarray
     a_img: np.ndarray
     peak_amplitude: np.ndarray
+    #: The three propagations as :class:`~yieldao._fourier.SandwichOperator` (folded:
+    #: every grid is centred with an even size), built from ``a_fpm, b_fpm, a_img``.
+    operators: tuple = dataclass_field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "operators", tuple(
+            SandwichOperator(m) for m in (self.a_fpm, self.b_fpm, self.a_img)))
 
     @property
     def n_pixels(self) -> int:
@@ -185,16 +175,23 @@ class APLC:
 
         field : (..., n_wl, N, N) complex -> (..., n_wl, N, N) complex128.
         """
-        field = np.asarray(field)
-        if field.ndim < 3 or field.shape[-3:] != (self.n_wavelengths,) + self.apodizer.shape:
-            raise InputError(f"field must end with (n_wl, N, N) = "
-                             f"{(self.n_wavelengths,) + self.apodizer.shape}, got {field.shape}")
+        field = self._check_field(field)
+        return from_batch_last(self.lyot_plane_batch_last(to_batch_last(field)),
+                               field.shape[:-3])
+
+    def lyot_plane_batch_last(self, field: np.ndarray) -> np.ndarray:
+        """:meth:`lyot_plane` for batch-last planes (n_wl, N, N, n) -> (n_wl, N, N, n),
+        in the precision of ``field`` (complex64 or complex128)."""
+        to_mask, back, _ = self.operators
+        real = np.float32 if field.dtype == np.complex64 else np.float64
         # Babinet: field after the opaque disk = incident - field through a hole of the
         # same size, so only the hole (a few lambda/D across) is sampled in the mask plane.
-        through_hole = _sandwich(self.a_fpm, field)
-        through_hole *= self.fpm_mask
-        lyot_field = field - _sandwich(self.b_fpm, through_hole)
-        lyot_field *= self.lyot
+        # The first product returns the mask plane with its axes swapped, the second
+        # swaps them back (SandwichOperator.swapped), hence the transposed hole.
+        through_hole = to_mask.swapped(field)
+        through_hole *= self.fpm_mask.T[:, :, None].astype(real)
+        lyot_field = field - back.swapped(through_hole)
+        lyot_field *= self.lyot[:, :, None].astype(real)
         return lyot_field
 
     def propagate_apodized(self, field: np.ndarray, normalise: bool = True) -> np.ndarray:
@@ -211,10 +208,12 @@ class APLC:
         -------
         (..., n_wl, M, M) complex128
         """
-        image = _sandwich(self.a_img, self.lyot_plane(field))
+        field = self._check_field(field)
+        lead = field.shape[:-3]
+        image = self.operators[2].swapped(self.lyot_plane_batch_last(to_batch_last(field)))
         if normalise:
-            image /= self.peak_amplitude[:, None, None]
-        return image
+            image /= self.peak_amplitude[:, None, None, None]
+        return from_batch_last(image, lead, swapped=True)
 
     def propagate_opd(self, opd_m: np.ndarray) -> np.ndarray:
         """Normalised science field for entrance-pupil OPD maps (exact, non-linear).
@@ -268,6 +267,14 @@ class APLC:
             field = (1j * k[:, None, None]) * (self.entrance * z)[:, None, :, :]
             out[start:start + chunk] = self.propagate_apodized(field)
         return out
+
+    def _check_field(self, field) -> np.ndarray:
+        """Fields (..., n_wl, N, N) as complex128 (the precision of every public method)."""
+        field = np.asarray(field)
+        if field.ndim < 3 or field.shape[-3:] != (self.n_wavelengths,) + self.apodizer.shape:
+            raise InputError(f"field must end with (n_wl, N, N) = "
+                             f"{(self.n_wavelengths,) + self.apodizer.shape}, got {field.shape}")
+        return field.astype(complex, copy=False)
 
     def _check_pupil_stack(self, name, value) -> np.ndarray:
         arr = check_finite(name, value)

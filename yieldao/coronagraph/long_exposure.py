@@ -13,8 +13,8 @@ choices, documented for the check to be trusted):
   (``precision="single"``, 2x faster): its relative rounding error ~1e-6 is far below
   any contrast difference of interest, while E0's cancellation in the dark hole (a
   1e-5 residual of unit fields) stays in double precision.
-* Frames are propagated in batches: every MFT is a single GEMM over the stacked frames
-  (:func:`yieldao.coronagraph.aplc._sandwich`).
+* Frames are propagated in batches, held batch-last: every MFT is one (folded) matrix
+  product over the stacked frames (:class:`yieldao._fourier.SandwichOperator`).
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, check_choice, check_integer
-from .aplc import APLC, _sandwich
+from .aplc import APLC
 
 __all__ = ["LongExposure", "long_exposure_intensity"]
 
@@ -86,39 +86,35 @@ def long_exposure_intensity(model: APLC, opd_frames_m, dark_hole, *, batch: int 
     if dh.shape != (model.image_lod.size,) * 2:
         raise InputError(f"dark_hole must be {(model.image_lod.size,) * 2}, got {dh.shape}")
     ct = np.complex64 if precision == "single" else np.complex128
-    a_fpm, b_fpm, a_img = (m.astype(ct) for m in (model.a_fpm, model.b_fpm, model.a_img))
-    hole = model.fpm_mask.astype(np.float32 if ct is np.complex64 else float)
-    lyot = model.lyot.astype(hole.dtype)
+    rt = np.float32 if ct is np.complex64 else np.float64
     ent = model.entrance
-    ent_r = ent.astype(np.float32 if ct is np.complex64 else float)
-    k = 2.0 * np.pi / model.wavelengths_m
-    e0 = model.unaberrated_field()                                   # (n_wl, M, M) double
-    norm = model.peak_amplitude[:, None, None]
-    total = np.zeros(e0.shape)
+    ent_r = ent.astype(rt)[:, :, None]
+    k = (2.0 * np.pi / model.wavelengths_m).astype(rt)[:, None, None, None]
+    # science planes come out of SandwichOperator.swapped with their axes swapped, so
+    # E0 and the dark hole are used transposed until the end
+    e0 = model.unaberrated_field().swapaxes(-1, -2)[..., None]      # (n_wl, M, M, 1) double
+    dh_t = dh.T
+    norm = model.peak_amplitude[:, None, None, None]
+    total = np.zeros(e0.shape[:-1])
     per_frame = []
     n = 0
     for opd in _batches(opd_frames_m, batch):
         if opd.shape[-2:] != ent.shape:
             raise InputError(f"OPD frames must be (k, {ent.shape[0]}, {ent.shape[1]}), got "
                              f"{opd.shape}")
-        rt = np.float32 if ct is np.complex64 else np.float64
-        phi = (k.astype(rt)[None, :, None, None] * opd.astype(rt)[:, None, :, :])
+        phi = k * np.moveaxis(opd.astype(rt), 0, -1)[None]           # (n_wl, N, N, k)
         field = np.empty(phi.shape, ct)
         field.real = np.sin(phi * rt(0.5))
         field.real *= field.real
         field.real *= -2 * ent_r
         field.imag = np.sin(phi)
         field.imag *= ent_r
-        through = _sandwich(a_fpm, field)
-        through *= hole
-        lyot_field = field - _sandwich(b_fpm, through)
-        lyot_field *= lyot
-        dyn = _sandwich(a_img, lyot_field) / norm
-        e = e0[None] + dyn                                           # double
+        dyn = model.operators[2].swapped(model.lyot_plane_batch_last(field)) / norm
+        e = e0 + dyn                                                 # double
         inten = e.real ** 2 + e.imag ** 2
-        total += inten.sum(axis=0)
-        per_frame.append(inten.mean(axis=1)[:, dh].mean(axis=-1))
+        total += inten.sum(axis=-1)
+        per_frame.append(inten.mean(axis=0)[dh_t].mean(axis=0))
         n += opd.shape[0]
     if n == 0:
         raise InputError("no OPD frame given")
-    return LongExposure(total / n, np.concatenate(per_frame), n)
+    return LongExposure(total.swapaxes(-1, -2) / n, np.concatenate(per_frame), n)

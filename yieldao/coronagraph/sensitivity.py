@@ -4,7 +4,8 @@ Paper section 2.3 (``subsec:Modal_Contrast``): E0 is the unaberrated field of th
 APLC and dE_i the field change per metre RMS of PCA mode i (linearised, appendix
 ``long_exp_contrast``). The cache is keyed by the content of every input (pupil, modes,
 apodizer, parameters, separations) and the package version; a corrupt or mismatched cache
-file is recomputed.
+file is recomputed. The off-axis photometry (throughput curves), which does not depend on
+the modes, has its own entry, so the series of one run share it.
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from .throughput import offaxis_photometry, pupil_collecting_area_m2, unocculted
 __all__ = ["compute_sensitivity", "throughput_separations_lod"]
 
 CACHE_NAME = "coronagraph-sensitivity"
+PHOTOMETRY_CACHE_NAME = "coronagraph-photometry"
 
 
 def throughput_separations_lod(params: CoronagraphParams = CoronagraphParams()) -> np.ndarray:
@@ -38,16 +40,38 @@ def _modes_array(modes) -> np.ndarray:
     return arr.astype(float)
 
 
-def _build(model: APLC, modes: np.ndarray, params: CoronagraphParams, sep: np.ndarray,
-           diameter_m: float) -> dict:
-    e0 = model.unaberrated_field()
-    de = model.field_sensitivities(modes)
+_FIELD_KEYS = frozenset({"wavelengths_m", "image_lod", "e0", "de_per_m", "dark_hole"})
+_PHOTOMETRY_KEYS = frozenset({"separation_lod", "core_throughput", "core_area_lod2",
+                              "sky_throughput"})
+
+
+def _build_fields(model: APLC, modes: np.ndarray, params: CoronagraphParams) -> dict:
+    """E0, dE_i and the dark hole: the arrays that depend on the modes."""
+    dh = dark_hole_mask(model.image_lod, params.dark_hole_inner_lod, params.dark_hole_outer_lod)
+    return {"wavelengths_m": model.wavelengths_m, "image_lod": model.image_lod,
+            "e0": model.unaberrated_field(), "de_per_m": model.field_sensitivities(modes),
+            "dark_hole": dh}
+
+
+def _photometry(model: APLC, params: CoronagraphParams, sep: np.ndarray, diameter_m: float,
+                cache: NpzCache | None) -> dict:
+    """The off-axis photometry (throughput curves), which does not depend on the modes.
+
+    It costs more than 40 modes' dE_i, and every series of a run shares the same pupil,
+    apodizer and band, so it has its own cache entry (keyed by everything it depends on)
+    and is computed once per run instead of once per series.
+    """
+    key = content_key(model.pupil_transmission, model.apodizer, params, sep, diameter_m)
+    got = None if cache is None else cache.get(PHOTOMETRY_CACHE_NAME, key)
+    if got is not None and set(got) == _PHOTOMETRY_KEYS:
+        return got
     thr, area, sky = offaxis_photometry(model, sep, params.core_definition,
                                         params.core_radius_lod)
-    dh = dark_hole_mask(model.image_lod, params.dark_hole_inner_lod, params.dark_hole_outer_lod)
-    return {"wavelengths_m": model.wavelengths_m, "image_lod": model.image_lod, "e0": e0,
-            "de_per_m": de, "dark_hole": dh, "separation_lod": sep,
-            "core_throughput": thr, "core_area_lod2": area, "sky_throughput": sky}
+    arrays = {"separation_lod": sep, "core_throughput": thr, "core_area_lod2": area,
+              "sky_throughput": sky}
+    if cache is not None:
+        cache.put(PHOTOMETRY_CACHE_NAME, key, arrays)
+    return arrays
 
 
 def compute_sensitivity(pupil, modes, apodizer: np.ndarray | None,
@@ -81,19 +105,17 @@ def compute_sensitivity(pupil, modes, apodizer: np.ndarray | None,
     sep = throughput_separations_lod(params) if separations_lod is None \
         else np.atleast_1d(np.asarray(separations_lod, float))
     model = make_aplc(transmission, apodizer, params, diameter_m=diameter_m)
+    cache = None if cache_dir is None else NpzCache(cache_dir)
     arrays = None
-    if cache_dir is not None:
-        cache = NpzCache(cache_dir)
+    if cache is not None:
         key = content_key(transmission, z, model.apodizer, params, sep, diameter_m)
         arrays = cache.get(CACHE_NAME, key)
-        if arrays is not None and set(arrays) != {"wavelengths_m", "image_lod", "e0",
-                                                   "de_per_m", "dark_hole", "separation_lod",
-                                                   "core_throughput", "core_area_lod2",
-                                                   "sky_throughput"}:
+        if arrays is not None and set(arrays) != _FIELD_KEYS | _PHOTOMETRY_KEYS:
             arrays = None
     if arrays is None:
-        arrays = _build(model, z, params, sep, diameter_m)
-        if cache_dir is not None:
+        arrays = _build_fields(model, z, params)
+        arrays.update(_photometry(model, params, sep, diameter_m, cache))
+        if cache is not None:
             cache.put(CACHE_NAME, key, arrays)
     pupil_label = str(getattr(pupil, "label", "") or getattr(pupil, "name", "") or "pupil")
     return ContrastSensitivity(band_center_m=params.band_center_m, diameter_m=diameter_m,
