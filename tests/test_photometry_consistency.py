@@ -24,12 +24,13 @@ from yieldao.defaults import (ARCSEC_PER_RAD, AU_M, EARTH_RADIUS_M, PARSEC_M,
 from yieldao.errors import InputError
 from yieldao.wavefront import make_luvoir_a_pupil
 from yieldao.yields.completeness import (_BandTerms, _times, completeness_curves,
-                                         contrast_profiles, planet_photometry,
-                                         planet_times_s, time_grid_s)
+                                         contrast_profiles, field_of_view_arcsec,
+                                         planet_photometry, planet_times_s, time_grid_s)
 from yieldao.yields.examples import example_contrast_map
-from yieldao.yields.photometry import (count_rates, detection_band, exozodi_factor,
-                                       exposure_time_s, photon_color_factor,
+from yieldao.yields.photometry import (characterisation_band, count_rates, detection_band,
+                                       exozodi_factor, exposure_time_s, photon_color_factor,
                                        star_photon_flux)
+from yieldao.yields.population import draw_eec_population
 from yields_helpers import small_catalog
 
 
@@ -252,6 +253,44 @@ def test_planet_times_equal_public_etc_on_count_rates():
     ref = exposure_time_s(det.cr_p, det.b0 + det.leak * c, det.nf * 0.5 * c, 7.0)
     ref = np.where(det.usable, ref, np.inf)
     np.testing.assert_allclose(t_det, ref, rtol=1e-12)
+
+
+def test_band_terms_equal_count_rates_at_zero_and_unit_contrast():
+    # the terms linear in C are computed from one evaluation of the six rates; they must
+    # equal, bit for bit, the two evaluations of the public count_rates at C = 0 and 1
+    cat = small_catalog(distance_pc=(5.0, 9.0))
+    cmap = example_contrast_map()
+    p = YieldParams(n_planets_per_star=300)
+    phot = planet_photometry(cat, cmap, p)
+    pop = draw_eec_population(cat, p, field_arcsec=field_of_view_arcsec(p),
+                              n_epochs=p.detection_epochs)
+    mp = phot.map_photometry
+    for band, terms in ((detection_band(p, mp.bandwidth_fraction), phot.detection),
+                        (characterisation_band(p), phot.characterisation)):
+        s = pop.star_index
+        sep_lod = pop.separation_arcsec / band.lod_arcsec(p.telescope_diameter_m)
+        grid = cmap.separation_lod
+        x = np.clip(sep_lod, grid[0], grid[-1])
+        i1 = np.clip(np.searchsorted(grid, x), 1, grid.size - 1)
+        w = (x - grid[i1 - 1]) / (grid[i1] - grid[i1 - 1])
+
+        def at(arr):
+            return (1 - w) * arr[i1 - 1] + w * arr[i1]
+        kw = dict(star_flux=star_photon_flux(cat.v_mag, cat.teff_k, band.wavelength_m, p)[s],
+                  flux_ratio=pop.flux_ratio, core_throughput=at(cmap.core_throughput),
+                  core_area_lod2=at(cmap.core_area_lod2), sky_throughput=at(cmap.sky_throughput),
+                  peak_per_lod2=mp.peak_per_lod2, collecting_area_m2=mp.collecting_area_m2,
+                  exozodi_factor=exozodi_factor(cat.abs_v_mag, pop.semi_major_axis_au,
+                                                photon_color_factor(band.wavelength_m,
+                                                                    cat.teff_k), p, s),
+                  zodi_color=float(photon_color_factor(band.wavelength_m, p.sun_teff_k)),
+                  band=band, p=p)
+        cr_p, b0, _ = count_rates(raw_contrast=0.0, floor_fraction=1.0, **kw)
+        _, b1, nf = count_rates(raw_contrast=1.0, floor_fraction=1.0, **kw)
+        np.testing.assert_array_equal(terms.cr_p, cr_p)
+        np.testing.assert_array_equal(terms.b0, b0)
+        np.testing.assert_array_equal(terms.leak, b1 - b0)
+        np.testing.assert_array_equal(terms.nf, nf)
 
 
 # ----------------------------------------------------------------- mismatch guard

@@ -312,6 +312,12 @@ def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase
     -180 deg at the last frequency counts). The smallest margin passes a threshold iff every
     crossing does, and a NaN fails both. A controller with ``L = 0`` everywhere (open loop)
     passes.
+
+    ``log |L|`` is computed only where a crossing needs it: a gain crossover is a sign
+    change of ``|L| - 1`` between two finite, non-zero moduli (the same test as on the
+    sign of ``log |L|``, since ``log x > 0`` iff ``x > 1``), and the interpolations take
+    the logarithm of the same moduli, so every decision is the one of the test on
+    ``log |L|`` at every frequency, bit for bit.
     """
     n, na = a.shape
     nb = b.shape[1]
@@ -327,7 +333,7 @@ def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase
                 zero = False
         if zero:
             continue
-        m_prev = 0.0
+        mag_prev = 1.0
         ph_prev = 0.0
         ang_prev = 0.0
         cum = 0.0
@@ -344,7 +350,7 @@ def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase
                 di += b[c, j] * zi[j + 1, f]
             h = complex(nr, ni) / complex(1.0 - dr, -di)
             L = h * complex(plant_re[f], plant_im[f])
-            logm = np.log(np.hypot(L.real, L.imag))
+            mag = np.hypot(L.real, L.imag)
             ang = np.arctan2(L.imag, L.real)
             if f == 0:
                 ph = ang
@@ -364,12 +370,17 @@ def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase
                     target = (k1 if k1 > k0 else k0) * two_pi - np.pi
                     t = (target - ph_prev) / d if d != 0 else 0.5
                     t = min(max(t, 0.0), 1.0)
-                    if not (np.exp(-(m_prev + t * (logm - m_prev))) >= min_gain_margin):
+                    m_prev = np.log(mag_prev)
+                    if not (np.exp(-(m_prev + t * (np.log(mag) - m_prev))) >= min_gain_margin):
                         ok[c] = False
                         break
-                # gain crossover: log |L| changes sign; PM = 180 + arg L there
-                if np.isfinite(logm) and np.isfinite(m_prev) and \
-                        np.sign(logm) != np.sign(m_prev):
+                # gain crossover: |L| - 1 (i.e. log |L|) changes sign between finite logs;
+                # PM = 180 + arg L there
+                side = 1 if mag > 1.0 else (-1 if mag < 1.0 else 0)
+                side_prev = 1 if mag_prev > 1.0 else (-1 if mag_prev < 1.0 else 0)
+                if 0.0 < mag < np.inf and 0.0 < mag_prev < np.inf and side != side_prev:
+                    logm = np.log(mag)
+                    m_prev = np.log(mag_prev)
                     dl = logm - m_prev
                     u = -m_prev / dl if dl != 0 else 0.5
                     u = min(max(u, 0.0), 1.0)
@@ -379,9 +390,9 @@ def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase
                         ok[c] = False
                         break
             if f == nf - 1 and abs(ph % two_pi - np.pi) < end_tol and \
-                    not (np.exp(-logm) >= min_gain_margin):
+                    not (np.exp(-np.log(mag)) >= min_gain_margin):
                 ok[c] = False                   # -180 deg at the last frequency
-            m_prev = logm
+            mag_prev = mag
             ph_prev = ph
             ang_prev = ang
 

@@ -22,8 +22,9 @@ from ..contrast.products import ContrastMap
 from ..defaults import ARCSEC_PER_RAD, YieldParams
 from ..errors import InputError, check_in_range
 from .catalog import StarCatalog
-from .photometry import (Band, characterisation_band, count_rates, detection_band, exozodi_factor,
-                         exposure_time_one, photon_color_factor, star_photon_flux, validate_params)
+from .photometry import (Band, characterisation_band, count_rate_terms, detection_band,
+                         exozodi_factor, exposure_time_one, photon_color_factor, star_photon_flux,
+                         validate_params)
 from .population import EECPopulation, draw_eec_population
 
 __all__ = ["PlanetPhotometry", "ContrastProfiles", "CompletenessCurves", "planet_photometry",
@@ -232,14 +233,18 @@ def _band_terms(band: Band, catalog: StarCatalog, pop: EECPopulation, cmap: Cont
     ez = exozodi_factor(catalog.abs_v_mag, pop.semi_major_axis_au,
                         photon_color_factor(band.wavelength_m, catalog.teff_k), p, star_index=s)
     zodi_color = float(photon_color_factor(band.wavelength_m, p.sun_teff_k))
-    # Evaluate once with C = 0 and C = 1 to split the rates into their C-linear parts.
+    # The rates are linear in C: background = b0 + C x leak, with b0 the background at
+    # C = 0 and leak = background(C = 1) - b0, both summed as count_rates sums them (at
+    # C = 0 its leakage term is exactly 0, so b0 is the sum of the other three terms).
     kw = dict(star_flux=star_flux, flux_ratio=pop.flux_ratio,
               core_throughput=at(cmap.core_throughput), core_area_lod2=at(cmap.core_area_lod2),
               sky_throughput=at(cmap.sky_throughput), peak_per_lod2=mp.peak_per_lod2,
               collecting_area_m2=mp.collecting_area_m2, exozodi_factor=ez,
               zodi_color=zodi_color, band=band, p=p)
-    cr_p, b0, _ = count_rates(raw_contrast=0.0, floor_fraction=1.0, **kw)
-    _, b1, nf = count_rates(raw_contrast=1.0, floor_fraction=1.0, **kw)
+    cr_p, leak1, cr_zodi, cr_ez, cr_det, nf = count_rate_terms(raw_contrast=1.0,
+                                                              floor_fraction=1.0, **kw)
+    b0 = cr_zodi + cr_ez + cr_det
+    b1 = leak1 + cr_zodi + cr_ez + cr_det
     return _BandTerms(cr_p=cr_p, b0=b0, leak=b1 - b0, nf=nf, usable=usable,
                       i0=i0.astype(np.int32), w=w, snr=float(band.snr))
 

@@ -31,8 +31,8 @@ from ..defaults import ARCSEC_PER_RAD, PLANCK_J_S, SPEED_OF_LIGHT_M_S, YieldPara
 from ..errors import InputError, check_positive
 
 __all__ = ["Band", "detection_band", "characterisation_band", "exposure_time_s",
-           "photon_color_factor", "star_photon_flux", "count_rates", "exozodi_factor",
-           "validate_params"]
+           "photon_color_factor", "star_photon_flux", "count_rates", "count_rate_terms",
+           "exozodi_factor", "validate_params"]
 
 _BOLTZMANN_J_K = 1.380_649e-23
 V_BAND_M = 550e-9  # reference wavelength of V magnitudes and of the zero point
@@ -162,6 +162,9 @@ def count_rates(*, star_flux, flux_ratio, raw_contrast, core_throughput, core_ar
                 zodi_color, floor_fraction, band: Band, p: YieldParams):
     """Planet, background and noise-floor count rates [counts/s], vectorised over planets.
 
+    Returns ``(CR_p, CR_leak + CR_zodi + CR_ez + CR_det, CR_nf)``; the six rates one by one
+    are :func:`count_rate_terms`.
+
     Parameters
     ----------
     star_flux : array
@@ -201,6 +204,20 @@ def count_rates(*, star_flux, flux_ratio, raw_contrast, core_throughput, core_ar
     image (each point of the image collects the light of the sources around it), so its
     counts in the aperture are B x Omega x A x T_sky (times the band and detector terms).
     """
+    cr_p, cr_leak, cr_zodi, cr_ez, cr_det, cr_nf = count_rate_terms(
+        star_flux=star_flux, flux_ratio=flux_ratio, raw_contrast=raw_contrast,
+        core_throughput=core_throughput, core_area_lod2=core_area_lod2,
+        sky_throughput=sky_throughput, peak_per_lod2=peak_per_lod2,
+        collecting_area_m2=collecting_area_m2, exozodi_factor=exozodi_factor,
+        zodi_color=zodi_color, floor_fraction=floor_fraction, band=band, p=p)
+    return cr_p, cr_leak + cr_zodi + cr_ez + cr_det, cr_nf
+
+
+def count_rate_terms(*, star_flux, flux_ratio, raw_contrast, core_throughput, core_area_lod2,
+                     sky_throughput, peak_per_lod2, collecting_area_m2, exozodi_factor,
+                     zodi_color, floor_fraction, band: Band, p: YieldParams):
+    """The six count rates of :func:`count_rates` (its Notes), one by one [counts/s]:
+    ``(CR_p, CR_leak, CR_zodi, CR_ez, CR_det, CR_nf)``."""
     common = collecting_area_m2 * band.bandwidth_m * 1e9 * p.optics_throughput \
         * p.quantum_efficiency
     omega_arcsec2 = core_area_lod2 * band.lod_arcsec(p.telescope_diameter_m) ** 2
@@ -216,7 +233,7 @@ def count_rates(*, star_flux, flux_ratio, raw_contrast, core_throughput, core_ar
         / p.frame_time_s)
     cr_nf = star_flux * (floor_fraction * raw_contrast / p.noise_floor_sigma) \
         * core_throughput * common
-    return cr_p, cr_leak + cr_zodi + cr_ez + cr_det, cr_nf
+    return cr_p, cr_leak, cr_zodi, cr_ez, cr_det, cr_nf
 
 
 def exozodi_factor(abs_v_mag, orbit_radius_au, color, p: YieldParams, star_index=None):
