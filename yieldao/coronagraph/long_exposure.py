@@ -89,6 +89,7 @@ def long_exposure_intensity(model: APLC, opd_frames_m, dark_hole, *, batch: int 
     rt = np.float32 if ct is np.complex64 else np.float64
     ent = model.entrance
     ent_r = ent.astype(rt)[:, :, None]
+    m2ent = -2 * ent_r
     k = (2.0 * np.pi / model.wavelengths_m).astype(rt)[:, None, None, None]
     # science planes come out of SandwichOperator.swapped with their axes swapped, so
     # E0 and the dark hole are used transposed until the end
@@ -104,11 +105,12 @@ def long_exposure_intensity(model: APLC, opd_frames_m, dark_hole, *, batch: int 
                              f"{opd.shape}")
         phi = k * np.moveaxis(opd.astype(rt), 0, -1)[None]           # (n_wl, N, N, k)
         field = np.empty(phi.shape, ct)
-        field.real = np.sin(phi * rt(0.5))
-        field.real *= field.real
-        field.real *= -2 * ent_r
-        field.imag = np.sin(phi)
-        field.imag *= ent_r
+        tmp = np.multiply(phi, rt(0.5))                 # contiguous scratch, then one
+        np.sin(tmp, out=tmp)                            # strided write per part
+        np.square(tmp, out=tmp)
+        np.multiply(tmp, m2ent, out=field.real)
+        np.sin(phi, out=tmp)
+        np.multiply(tmp, ent_r, out=field.imag)
         dyn = model.operators[2].swapped(model.lyot_plane_batch_last(field)) / norm
         e = e0 + dyn                                                 # double
         inten = e.real ** 2 + e.imag ** 2
