@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = ["centered_coords", "mft_matrices", "mft", "imft", "fourier_matrix",
            "SandwichOperator", "to_batch_last", "from_batch_last"]
 
@@ -82,18 +84,14 @@ def fourier_matrix(u_lod: np.ndarray, x_d: np.ndarray, dx_d: float) -> np.ndarra
                                          np.asarray(x_d, float))) * dx_d
 
 
-def _real_dtype(dtype) -> type:
-    return np.float32 if np.dtype(dtype) == np.complex64 else np.float64
-
-
 @dataclass(frozen=True)
 class SandwichOperator:
     """``M_k X_k M_k^T`` for a stack of 2-D Fourier matrices ``M_k`` (one per wavelength).
 
     Every propagation of the compact coronagraph is such a "sandwich" (the same 1-D MFT
     on both axes). The stack of planes is held *batch-last*, ``(K, q, q, n)``: each
-    product is then one matrix product over ``n`` planes at once, and no plane is copied
-    between the two axes but once.
+    product is then one matrix product over the ``n`` planes at once, and each plane is
+    transposed once, between the products on its two axes.
 
     Folding. The MFT between two grids centred on zero (:func:`centered_coords`) with an
     even number of samples each is conjugate-symmetric along both axes,
@@ -117,43 +115,46 @@ class SandwichOperator:
 
     matrices: np.ndarray
     folded: bool = field(init=False)
-    _quadrants: tuple = field(init=False, repr=False, compare=False)
+    #: complex dtype -> (matrices, R_+, I_+) in that precision (R_+, I_+ None unfolded)
+    _factors: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         m = np.asarray(self.matrices)
         if m.ndim != 3 or not np.iscomplexobj(m):
-            raise ValueError(f"matrices must be a complex (K, p, q) stack, got {m.dtype} "
+            raise InputError(f"matrices must be a complex (K, p, q) stack, got {m.dtype} "
                              f"{m.shape}")
-        k, p, q = m.shape
+        m = m.astype(np.complex128)
+        _, p, q = m.shape
         folded = (p % 2 == 0 and q % 2 == 0 and np.array_equal(m[:, ::-1, :], m.conj())
                   and np.array_equal(m[:, :, ::-1], m.conj()))
-        quads = ()
-        if folded:
-            g, h = p // 2, q // 2
-            quads = (np.ascontiguousarray(m.real[:, g:, h:]),
-                     np.ascontiguousarray(m.imag[:, g:, h:]))
+        quads = (m.real[:, p // 2:, q // 2:], m.imag[:, p // 2:, q // 2:]) if folded \
+            else (None, None)
+        factors = {}
+        for ct, rt in ((np.complex128, np.float64), (np.complex64, np.float32)):
+            factors[np.dtype(ct)] = (m.astype(ct),) + tuple(
+                None if a is None else np.ascontiguousarray(a, dtype=rt) for a in quads)
         object.__setattr__(self, "matrices", m)
         object.__setattr__(self, "folded", bool(folded))
-        object.__setattr__(self, "_quadrants", quads)
+        object.__setattr__(self, "_factors", factors)
 
     @property
     def shape(self) -> tuple:
         """(K, p, q): planes, output and input samples per axis."""
         return self.matrices.shape
 
-    def _one_axis(self, k: int, v: np.ndarray, out: np.ndarray, cast) -> None:
+    def _one_axis(self, k: int, v: np.ndarray, out: np.ndarray) -> None:
         """``out = M_k @ v`` over the leading axis of ``v`` (q, ...) into ``out`` (p, ...)."""
         q = v.shape[0]
         n = v.size // q
+        full, re_q, im_q = self._factors[v.dtype]
         if not self.folded:
-            np.dot(cast(self.matrices[k]), v.reshape(q, n), out=out.reshape(-1, n))
+            np.dot(full[k], v.reshape(q, n), out=out.reshape(-1, n))
             return
-        rdt = _real_dtype(v.dtype)
-        re_q, im_q = (cast(a[k]) for a in self._quadrants)
-        h, g = q // 2, re_q.shape[0]
+        real = re_q.dtype
+        h, g = q // 2, re_q.shape[1]
         top, bottom = v[h:], v[h - 1::-1]
-        even = np.dot(re_q, (top + bottom).reshape(h, n).view(rdt)).view(v.dtype)
-        odd = np.dot(im_q, (top - bottom).reshape(h, n).view(rdt)).view(v.dtype)
+        even = np.dot(re_q[k], (top + bottom).reshape(h, n).view(real)).view(v.dtype)
+        odd = np.dot(im_q[k], (top - bottom).reshape(h, n).view(real)).view(v.dtype)
         odd *= 1j
         flat = out.reshape(2 * g, n)
         np.add(even, odd, out=flat[g:])
@@ -166,28 +167,21 @@ class SandwichOperator:
         column index): applying a second operator swaps them back, so a chain of an even
         number of products needs no transpose, and a mask applied between two products
         is applied transposed. ``x`` is complex64 (computed in single precision) or
-        complex128.
+        complex128 (any other type is computed as complex128).
         """
-        x = np.ascontiguousarray(x)
         k_n, p, q = self.shape
+        x = np.asarray(x)
         if x.ndim != 4 or x.shape[:3] != (k_n, q, q):
-            raise ValueError(f"planes must be (K, q, q, n) = ({k_n}, {q}, {q}, n), got "
+            raise InputError(f"planes must be (K, q, q, n) = ({k_n}, {q}, {q}, n), got "
                              f"{x.shape}")
-        dt = np.result_type(x.dtype, np.complex64)
-        x = x.astype(dt, copy=False)
-        if dt == np.complex64:
-            def cast(a):
-                return a.astype(np.float32 if a.dtype.kind == "f" else np.complex64)
-        else:
-            def cast(a):
-                return a
-        n = x.shape[-1]
-        out = np.empty((k_n, p, p, n), dt)
-        rows = np.empty((p, q, n), dt)
+        dt = np.complex64 if x.dtype == np.complex64 else np.complex128
+        x = np.ascontiguousarray(x, dtype=dt)
+        out = np.empty((k_n, p, p, x.shape[-1]), dt)
+        rows = np.empty((p, q, x.shape[-1]), dt)
         for k in range(k_n):
-            self._one_axis(k, x[k], rows, cast)                 # rows transformed
+            self._one_axis(k, x[k], rows)                        # rows transformed
             cols = np.ascontiguousarray(rows.transpose(1, 0, 2))  # (q cols, p rows, n)
-            self._one_axis(k, cols, out[k], cast)              # (p cols, p rows, n)
+            self._one_axis(k, cols, out[k])                      # (p cols, p rows, n)
         return out
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
@@ -195,11 +189,9 @@ class SandwichOperator:
         x = np.asarray(x)
         k_n, p, q = self.shape
         if x.ndim < 3 or x.shape[-3:] != (k_n, q, q):
-            raise ValueError(f"planes must end with (K, q, q) = ({k_n}, {q}, {q}), got "
+            raise InputError(f"planes must end with (K, q, q) = ({k_n}, {q}, {q}), got "
                              f"{x.shape}")
-        lead = x.shape[:-3]
-        y = self.swapped(to_batch_last(x))
-        return from_batch_last(y, lead, swapped=True)
+        return from_batch_last(self.swapped(to_batch_last(x)), x.shape[:-3], swapped=True)
 
 
 def to_batch_last(x: np.ndarray) -> np.ndarray:
