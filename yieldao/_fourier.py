@@ -123,7 +123,7 @@ class SandwichOperator:
         if m.ndim != 3 or not np.iscomplexobj(m):
             raise InputError(f"matrices must be a complex (K, p, q) stack, got {m.dtype} "
                              f"{m.shape}")
-        m = m.astype(np.complex128)
+        m = np.asarray(m, dtype=np.complex128)
         _, p, q = m.shape
         folded = (p % 2 == 0 and q % 2 == 0 and np.array_equal(m[:, ::-1, :], m.conj())
                   and np.array_equal(m[:, :, ::-1], m.conj()))

@@ -234,19 +234,16 @@ def _band_terms(band: Band, catalog: StarCatalog, pop: EECPopulation, cmap: Cont
                         photon_color_factor(band.wavelength_m, catalog.teff_k), p, star_index=s)
     zodi_color = float(photon_color_factor(band.wavelength_m, p.sun_teff_k))
     # The rates are linear in C: background = b0 + C x leak, with b0 the background at
-    # C = 0 and leak = background(C = 1) - b0, both summed as count_rates sums them (at
-    # C = 0 its leakage term is exactly 0, so b0 is the sum of the other three terms).
+    # C = 0 and leak = background(C = 1) - b0, both from one evaluation at C = 1.
     kw = dict(star_flux=star_flux, flux_ratio=pop.flux_ratio,
               core_throughput=at(cmap.core_throughput), core_area_lod2=at(cmap.core_area_lod2),
               sky_throughput=at(cmap.sky_throughput), peak_per_lod2=mp.peak_per_lod2,
               collecting_area_m2=mp.collecting_area_m2, exozodi_factor=ez,
               zodi_color=zodi_color, band=band, p=p)
-    cr_p, leak1, cr_zodi, cr_ez, cr_det, nf = count_rate_terms(raw_contrast=1.0,
-                                                              floor_fraction=1.0, **kw)
-    b0 = cr_zodi + cr_ez + cr_det
-    b1 = leak1 + cr_zodi + cr_ez + cr_det
-    return _BandTerms(cr_p=cr_p, b0=b0, leak=b1 - b0, nf=nf, usable=usable,
-                      i0=i0.astype(np.int32), w=w, snr=float(band.snr))
+    r = count_rate_terms(raw_contrast=1.0, floor_fraction=1.0, **kw)
+    b0 = r.background_without_leak
+    return _BandTerms(cr_p=r.planet, b0=b0, leak=r.background - b0, nf=r.noise_floor,
+                      usable=usable, i0=i0.astype(np.int32), w=w, snr=float(band.snr))
 
 
 def planet_photometry(catalog: StarCatalog, cmap: ContrastMap, p: YieldParams = YieldParams(),
