@@ -48,7 +48,7 @@ def main(argv=None):
     table = pd.DataFrame({"n_samples": sizes, "pct_10_modes": frac[:, 0],
                           "pct_40_modes": frac[:, 1]})
     table.to_csv(out / "random_segment_modes.csv", index=False, float_format="%.4g")
-    basis, _ = series_modes("random", Config(), seed=0, n_modes=60, cache_dir=args.cache)
+    basis, _ = series_modes("random", Config(), seed=0, cache_dir=args.cache)
     cum = 100 * np.cumsum(basis.variance_fraction)
     rows = {"paper": (PAPER["random_10_pct"][0], PAPER["random_40_pct"][0]),
             "yieldao synthetic (seed 0)": (float(cum[9]), float(cum[39]))}

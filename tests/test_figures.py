@@ -127,8 +127,25 @@ def test_mode_maps_have_one_shared_colour_bar(tmp_path, captured):
     (fig, path), = captured
     assert path.exists() and len(_colorbars(fig)) == 1
     assert "RMS" in _colorbars(fig)[0].get_ylabel()
-    images = [im for ax in _panels(fig) for im in ax.get_images()]
-    assert len(images) == 7 and len({im.get_clim() for im in images}) == 1   # one scale
+    # one image of 7 tiles, one scale: each tile is one mode (row r at the top, bottom-up
+    # inside its tile as origin="lower"), NaN outside the pupil and between the tiles
+    (ax,) = _panels(fig)
+    (im,) = ax.get_images()
+    b = basis(k=7)
+    lim = np.abs(b.modes[:7][:, b.mask]).max()
+    assert im.get_clim() == (-lim, lim)
+    data = np.ma.filled(im.get_array().astype(float), np.nan)
+    n = b.mask.shape[0]
+    gap = n // 6
+    for i in range(7):
+        r, c = divmod(i, 5)
+        y0, x0 = gap + r * (n + gap), c * (n + gap)
+        tile = data[y0:y0 + n, x0:x0 + n][::-1]
+        np.testing.assert_array_equal(tile, np.where(b.mask, b.modes[i], np.nan))
+    assert np.isnan(data[:gap]).all() and np.isnan(data[:, n:n + gap]).all()
+    labels = [t.get_text() for t in ax.texts]
+    assert [f"mode {i + 1}" for i in range(7)] == [t for t in labels if t.startswith("mode")]
+    assert sum(t.endswith("%") for t in labels) == 7
 
 
 def test_de_maps_have_a_colour_bar_and_profile_throughput_are_titled(tmp_path, captured):
@@ -262,3 +279,19 @@ def test_yield_cli_stable_only_says_why_fig11_is_missing(tmp_path, capsys):
     assert "relative_yield_vs_lgs_magnitude.png not written" in text and "1 figure " in text
     assert not (out / "relative_yield_vs_lgs_magnitude.png").exists()
     assert (out / "targets_distance_v.png").stat().st_size > 1000
+
+
+def test_log_axes_over_many_decades_lose_their_minor_ticks_only():
+    plt = plotting.pyplot()
+    fig, (wide, narrow, linear) = plt.subplots(1, 3, figsize=(15, 6))
+    wide.loglog([1e-1, 1e2], [1e-7, 1.0])          # x: 3 decades (+ margins), y: 7
+    narrow.loglog([1.0, 100.0], [1.0, 50.0])       # 2 and 1.7 decades
+    linear.plot([0, 1], [0, 1])
+    assert len(wide.yaxis.get_minorticklocs()) > 0  # matplotlib draws them by default
+    assert plotting.thin_log_minor_ticks(fig, max_decades=4.0) == 1
+    assert len(wide.yaxis.get_minorticklocs()) == 0
+    assert len(wide.xaxis.get_minorticklocs()) > 0
+    assert len(narrow.xaxis.get_minorticklocs()) > 0
+    assert len(narrow.yaxis.get_minorticklocs()) > 0
+    assert len(wide.yaxis.get_majorticklocs()) > 0
+    plt.close(fig)

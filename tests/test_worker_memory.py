@@ -1,4 +1,4 @@
-"""The pool workers' initializer (yieldao.pipeline.sweep.init_worker): freed memory is
+"""The pool workers' initializer (yieldao._pool.init_worker): freed memory is
 reused for the next arrays, so a large temporary allocated again costs no page faults."""
 import subprocess
 import sys
@@ -9,7 +9,7 @@ import pytest
 _PROBE = textwrap.dedent("""
     import resource, sys
     import numpy as np
-    from yieldao.pipeline.sweep import reuse_freed_memory
+    from yieldao._pool import reuse_freed_memory
     if sys.argv[1] == "reuse" and not reuse_freed_memory():
         print("unsupported"); raise SystemExit
     def faults():

@@ -27,11 +27,16 @@ import numpy as np
 from . import __version__
 from ._io import atomic_path, content_key
 
-__all__ = ["pyplot", "save_figure", "legend_outside", "DPI", "cached_figure", "figure_key",
-           "stored_figure_key", "KEY_CHUNK", "CACHE_ENV"]
+__all__ = ["pyplot", "save_figure", "legend_outside", "thin_log_minor_ticks", "DPI",
+           "cached_figure", "figure_key", "stored_figure_key", "KEY_CHUNK", "CACHE_ENV",
+           "MINOR_TICK_MAX_DECADES"]
 
 #: Resolution of every PNG the package writes [dots per inch].
 DPI = 110
+
+#: A log axis spanning more decades than this shows no minor ticks
+#: (:func:`thin_log_minor_ticks`).
+MINOR_TICK_MAX_DECADES = 4.0
 
 #: Name of the PNG ``tEXt`` chunk holding the figure's cache key.
 KEY_CHUNK = "yieldao figure key"
@@ -58,18 +63,42 @@ def save_figure(fig, path, dpi: int = DPI) -> Path:
 
     The bounding box is fitted to every artist (``bbox_inches="tight"``), so titles,
     colour bars and legends placed outside the axes are never clipped; callers need not
-    (and should not, it costs a second layout pass) call ``tight_layout`` first.
+    (and should not, it costs a second layout pass) call ``tight_layout`` first. Log axes
+    spanning many decades lose their minor ticks first (:func:`thin_log_minor_ticks`).
 
     Inside a :func:`cached_figure` function a PNG also records the function's cache key
     (``tEXt`` chunk :data:`KEY_CHUNK`).
     """
     path = Path(path)
     fmt = path.suffix.lstrip(".").lower() or "png"
+    thin_log_minor_ticks(fig)
     key = _ACTIVE_KEY.get()
     extra = {"metadata": {KEY_CHUNK: key}} if key is not None and fmt == "png" else {}
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=fmt, **extra)
     return path
+
+
+def thin_log_minor_ticks(fig, max_decades: float = MINOR_TICK_MAX_DECADES) -> int:
+    """Remove the minor ticks (and minor grid lines) of every log axis of ``fig`` whose
+    view spans more than ``max_decades`` decades; returns how many axes lost them.
+
+    Over many decades matplotlib draws 8 minor ticks per decade, too dense to read a value
+    from, and each tick is a set of artists laid out one by one: on the demo's figures
+    (2-vCPU machine) they took 10.6 of the 26.4 s of CPU that drawing every figure cost.
+    Axes of a few decades keep them.
+    """
+    from matplotlib.ticker import NullLocator   # matplotlib is imported lazily (pyplot)
+    n = 0
+    for ax in fig.axes:
+        for axis, lim in ((ax.xaxis, ax.get_xlim), (ax.yaxis, ax.get_ylim)):
+            if axis.get_scale() != "log":
+                continue
+            lo, hi = sorted(lim())
+            if lo > 0 and np.log10(hi / lo) > max_decades:
+                axis.set_minor_locator(NullLocator())
+                n += 1
+    return n
 
 
 def legend_outside(ax, handles=None, labels=None, title: str | None = None, y: float = 1.0,

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import re
 import sys
 
@@ -21,8 +22,9 @@ from tqdm.auto import tqdm
 
 from . import __version__
 from ._io import check_output_dir
-from .ao.model import parse_magnitudes
+from ._pool import start_worker_server
 from .config import config_to_toml, load_config
+from .defaults import parse_magnitudes
 from .errors import InputError
 
 #: Stage command modules in data-flow order.
@@ -109,7 +111,7 @@ str_list.example = "A,B"
 
 def magnitude_list(text) -> tuple:
     """argparse type: guide-star V magnitudes as a comma list (``-4,0,5``) or an inclusive
-    range ``start:stop:step`` (:func:`yieldao.ao.model.parse_magnitudes`)."""
+    range ``start:stop:step`` (:func:`yieldao.defaults.parse_magnitudes`)."""
     try:
         return tuple(float(m) for m in parse_magnitudes(str(text).strip()))
     except InputError as exc:
@@ -233,9 +235,40 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Commands that run a local process pool unless told ``--scheduler serial`` (or a Dask
+#: address): :func:`main` starts the pool's server before it imports the stages.
+POOL_COMMANDS = ("demo",)
+
+
+def runs_local_pool(argv) -> bool:
+    """Whether the command line ``argv`` (without the program name) runs one of
+    :data:`POOL_COMMANDS` on local processes, read before the parser exists (building it
+    imports every stage): the command is the first argument not starting with "-"; the
+    scheduler is "auto" (on a multi-core machine) or "processes"."""
+    argv = [str(a) for a in argv]
+    words = [a for a in argv if not a.startswith("-")]
+    if not words or words[0] not in POOL_COMMANDS:
+        return False
+    scheduler = "auto"
+    for i, a in enumerate(argv):
+        if a == "--scheduler" and i + 1 < len(argv):
+            scheduler = argv[i + 1]
+        elif a.startswith("--scheduler="):
+            scheduler = a.split("=", 1)[1]
+    return scheduler == "processes" or (scheduler == "auto" and (os.cpu_count() or 1) > 1)
+
+
 def main(argv=None) -> int:
     """Run ``yieldao argv``; returns the exit status (0 ok, 2 bad input or usage, 130
-    interrupted) instead of raising ``SystemExit``."""
+    interrupted) instead of raising ``SystemExit``.
+
+    For a command that runs a local process pool (:func:`runs_local_pool`), the pool's
+    fork server starts first (:func:`yieldao._pool.start_worker_server`): it imports the
+    stages for the workers while this process imports them to build the parser.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if runs_local_pool(argv):
+        start_worker_server()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

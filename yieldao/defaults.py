@@ -179,9 +179,29 @@ class LoopParams:
                 f"loop.magnitude_step = {self.magnitude_step!r} must be > 0 and "
                 f"loop.magnitude_max = {self.magnitude_max!r} >= loop.magnitude_min = "
                 f"{self.magnitude_min!r}")
-        n = int(np.floor((self.magnitude_max - self.magnitude_min) / self.magnitude_step
-                         + 1e-9)) + 1
-        return self.magnitude_min + self.magnitude_step * np.arange(n)
+        return magnitude_range(self.magnitude_min, self.magnitude_max, self.magnitude_step)
+
+
+def magnitude_range(start: float, stop: float, step: float) -> np.ndarray:
+    """``start, start + step, ..., stop`` (end inclusive to 1e-9 of a step); the caller
+    checks ``step > 0`` and ``stop >= start``."""
+    n = int(np.floor((stop - start) / step + 1e-9)) + 1
+    return start + step * np.arange(n)
+
+
+def parse_magnitudes(text: str) -> np.ndarray:
+    """``"-4:11:0.5"`` -> [-4, -3.5, ..., 11] (end inclusive, :func:`magnitude_range`);
+    ``"0,3,5"`` -> [0, 3, 5]."""
+    try:
+        if ":" in text:
+            lo, hi, step = (float(v) for v in text.split(":"))
+            if step <= 0 or hi < lo:
+                raise ValueError
+            return magnitude_range(lo, hi, step)
+        return np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise InputError(f"magnitudes = {text!r} must be 'start:stop:step' (step > 0, stop >= "
+                         "start) or a comma-separated list") from None
 
 
 @dataclass(frozen=True)
@@ -268,7 +288,24 @@ class SeriesParams:
     #: option (see :mod:`yieldao.wavefront.synthetic`).
     highpass_hz: float = 0.0
     highpass_order: int = 2
+    #: PCA modes kept per series (section 2.2)
     n_modes: int = 50
+    #: ... and of the random-segment series (section 4.4), whose 40 controlled modes need
+    #: more: its spectrum is nearly flat (120 independent pistons), so the randomized PCA
+    #: (:func:`yieldao.wavefront.pca.pca_decompose`) converges slowly on its 30th-50th
+    #: modes. Measured on the seed-0 series against a converged PCA (80 extra vectors, 12
+    #: power iterations): the first-40-mode subspace is off by sum(sin^2) = 0.10 with 60
+    #: modes and 0.28 with 50 (mode 35: 1 - overlap = 0.020 against 0.070); the variance in
+    #: 40 modes is 64.11 % and 64.09 % (converged 64.15 %).
+    n_modes_random: int = 60
+
+    def pca_modes(self, name: str) -> int:
+        """PCA modes of the series ``name``: ``n_modes_random`` for "random" (at least
+        ``n_modes``), ``n_modes`` for the others and for files. Every stage decomposing a
+        series asks this, so that a demo decomposes each series once."""
+        if name == "random":
+            return max(self.n_modes, self.n_modes_random)
+        return self.n_modes
 
 
 @dataclass(frozen=True)

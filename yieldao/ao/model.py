@@ -6,7 +6,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..defaults import LoopParams, TelescopeParams, WFSParams
+from ..defaults import LoopParams, TelescopeParams, WFSParams, parse_magnitudes
 from ..errors import InputError, check_choice, check_finite, check_integer, check_positive
 from ..wavefront.products import ModalPSD
 from . import wfs as _wfs
@@ -106,20 +106,6 @@ def zernike_wfs(modes, mask, transmission, n_pix: int = 64, apodizer=None,
     return WFSNoiseModel(_wfs.noise_propagation(g), neff,
                          _wfs.noise_ratio_to_ideal(g, neff, wfs.beta), int(n_pix), "zernike",
                          telescope, wfs, photon)
-
-
-def parse_magnitudes(text: str) -> np.ndarray:
-    """``"-4:11:0.5"`` -> [-4, -3.5, ..., 11] (end inclusive); ``"0,3,5"`` -> [0, 3, 5]."""
-    try:
-        if ":" in text:
-            lo, hi, step = (float(v) for v in text.split(":"))
-            if step <= 0 or hi < lo:
-                raise ValueError
-            return lo + step * np.arange(int(np.floor((hi - lo) / step + 1e-9)) + 1)
-        return np.array([float(v) for v in text.split(",")])
-    except ValueError:
-        raise InputError(f"magnitudes = {text!r} must be 'start:stop:step' (step > 0, stop >= "
-                         "start) or a comma-separated list") from None
 
 
 

@@ -158,12 +158,13 @@ SERIES = ("A", "B", "C", "random")
 
 
 def wavefront_jobs(cfg: Config, s: DemoSettings, cache: str, jobs: _Jobs | None = None) -> dict:
-    """Start the PCA of each series (:func:`yieldao.wavefront.series_modes`, 60 modes for
-    the random-segment case); name -> future of (basis, psd)."""
+    """Start the PCA of each series (:func:`yieldao.wavefront.series_modes`,
+    ``cfg.series.pca_modes`` modes, those of the contrast scenarios, which read them from
+    the cache); name -> future of (basis, psd)."""
     submit = (jobs or _Jobs(None, None)).submit
     return {name: submit(series_modes, name, cfg, seed=s.seed,
-                         n_modes=60 if name == "random" else cfg.series.n_modes,
-                         cache_dir=cache) for name in SERIES}
+                         n_modes=cfg.series.pca_modes(name), cache_dir=cache)
+            for name in SERIES}
 
 
 def wavefront_stage(out: Path, cfg: Config, s: DemoSettings, cache: str,
@@ -731,9 +732,10 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
     :meth:`~yieldao.pipeline.results.DemoResults.to_dict`, is ``results.json``).
 
     With ``settings.scheduler`` "auto" (default, on a multi-core machine) or "processes"
-    the pieces run on a "spawn" process pool, so a script that calls this must guard its
-    entry point with ``if __name__ == "__main__":`` (Python's rule for spawned workers);
-    ``scheduler="serial"`` needs no guard.
+    the pieces run on a process pool (:func:`yieldao._pool.process_pool`: "forkserver",
+    else "spawn"), so a script that calls this must guard its entry point with ``if
+    __name__ == "__main__":`` (Python's rule for both start methods); ``scheduler="serial"``
+    needs no guard.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -164,7 +164,7 @@ def scenario_series(scenario: ContrastScenario, config: Config, cache_dir=None):
     (:func:`yieldao.wavefront.series_modes`, cached by content)."""
     n_needed = max(scenario.controlled(), scenario.sensitivity_modes())
     return series_modes(scenario.series, config, seed=scenario.seed,
-                        n_modes=max(config.series.n_modes, n_needed),
+                        n_modes=max(config.series.pca_modes(scenario.series), n_needed),
                         rms_scale=scenario.rms_scale, cache_dir=cache_dir)
 
 

@@ -17,25 +17,19 @@ of the caller, left open), or the address of a running Dask scheduler
 from __future__ import annotations
 
 import concurrent.futures as cf
-import ctypes
 import dataclasses
-import multiprocessing
 import os
 import sys
 from pathlib import Path
 
-from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from .._io import NpzCache, content_key
+from .._pool import init_worker, one_blas_thread, process_pool, reuse_freed_memory
 from ..errors import InputError
 
 __all__ = ["scenario_label", "run_sweep", "check_scheduler_reachable", "process_pool",
            "resolve_scheduler", "one_blas_thread", "reuse_freed_memory", "init_worker"]
-
-#: Environment variables that set the thread count of BLAS/OpenMP libraries loaded later.
-_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
 
 def resolve_scheduler(scheduler):
     """``"auto"`` -> ``"processes"`` on a multi-core machine, else None (serial); any
@@ -43,64 +37,6 @@ def resolve_scheduler(scheduler):
     if isinstance(scheduler, str) and scheduler == "auto":
         return "processes" if (os.cpu_count() or 1) > 1 else None
     return scheduler
-
-
-def one_blas_thread():
-    """Limit this process's BLAS/OpenMP libraries to one thread (the initializer of
-    :func:`process_pool`'s workers): those already loaded through ``threadpoolctl``, those
-    loaded later through the environment variables (this worker's own environment).
-
-    Parallelism comes from the processes; BLAS threads on top oversubscribe the cores and
-    OpenBLAS's idle threads spin. Measured on the cold demo (2 vCPUs): 287 s wall and 519 s
-    of user CPU with the default threads, 213 s and 343 s with one thread each.
-    """
-    for name in _THREAD_VARIABLES:
-        os.environ[name] = "1"
-    threadpool_limits(1)
-
-
-#: glibc ``mallopt`` parameters (malloc.h) and the values :func:`reuse_freed_memory` sets.
-_M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4
-_TRIM_THRESHOLD_BYTES = 1 << 30
-
-
-def reuse_freed_memory() -> bool:
-    """Keep the memory this process frees for its next arrays instead of returning it to
-    the system (glibc ``mallopt``: no ``mmap`` for large blocks, trim above 1 GiB); an
-    initializer of :func:`process_pool`'s workers. Returns False where the C library has
-    no ``mallopt`` (nothing is changed there).
-
-    The pieces allocate and free arrays of 10-100 MB thousands of times (the yield
-    photometry of millions of planets). glibc serves every block above 32 MiB by a fresh
-    ``mmap`` and unmaps it when freed, so each new array is paid again in page faults,
-    and page faults are dear in a virtual machine. Measured on the demo's revisit yield
-    run (2-vCPU VM, alone): 13.3 s user + 10.3 s system CPU by default, 12.0 s + 5.5 s
-    with this (228k -> 102k page faults), the same peak RSS (3.7 GB). The cost: a worker
-    keeps its largest heap until the pool closes. It changes no number.
-    """
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError, TypeError):   # no C library or no mallopt
-        return False
-    return bool(mallopt(_M_MMAP_MAX, 0)) and bool(mallopt(_M_TRIM_THRESHOLD,
-                                                          _TRIM_THRESHOLD_BYTES))
-
-
-def init_worker():
-    """Initializer of :func:`process_pool`'s workers: :func:`one_blas_thread` and
-    :func:`reuse_freed_memory`."""
-    one_blas_thread()
-    reuse_freed_memory()
-
-
-def process_pool(n_workers: int | None = None) -> cf.ProcessPoolExecutor:
-    """A local process pool of ``n_workers`` (None: every core) started with "spawn", not
-    the POSIX default "fork": the parent may hold threads (BLAS, and JAX when yippy was
-    imported) that a forked child would inherit half-locked. Each worker uses one BLAS
-    thread and reuses the memory it frees (:func:`init_worker`)."""
-    return cf.ProcessPoolExecutor(max_workers=n_workers,
-                                  mp_context=multiprocessing.get_context("spawn"),
-                                  initializer=init_worker)
 
 
 def _key(scenario) -> str:

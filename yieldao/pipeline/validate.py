@@ -37,7 +37,7 @@ import pandas as pd
 
 from .._io import atomic_path
 from .._plotting import pyplot, save_figure
-from ..ao.model import CONTROLLERS, modal_residuals, residual_psd
+from ..ao.model import CONTROLLERS, residual_psd
 from ..ao.simulate import simulate_residuals
 from ..coronagraph.aplc import dark_hole_mask, make_aplc
 from ..coronagraph.apodizer import default_apodizer
@@ -47,6 +47,7 @@ from ..defaults import CONTROLLED_MODES, PM, Config
 from ..errors import InputError
 from ..wavefront import get_series, make_luvoir_a_pupil, series_modes
 from .paper import PAPER
+from .residuals import cached_residuals
 from .sensors import wfs_for
 
 __all__ = ["ValidationSettings", "run_validation", "demo_validation", "residual_table", "truncation_check",
@@ -200,7 +201,7 @@ def run_validation(series_name: str, controllers, magnitudes, out_dir,
     mags = np.atleast_1d(np.asarray(magnitudes, float))
     s = settings
     series = get_series(series_name, config, seed=s.seed)
-    n_modes = min(max(config.series.n_modes, 10), series.n_frames - 1)
+    n_modes = min(max(config.series.pca_modes(series_name), 10), series.n_frames - 1)
     # the wavefront stage's PCA of the same series (cached in ``cache_dir`` when it ran
     # first, as in the demo), not a second decomposition
     basis, psd = series_modes(series_name, config, seed=s.seed, n_modes=n_modes,
@@ -223,8 +224,10 @@ def run_validation(series_name: str, controllers, magnitudes, out_dir,
     ol_all = psd.variance_m2()
     mean_map = series.opd_m.mean(axis=0, dtype=np.float64)
     for ctrl in controllers:
-        res = modal_residuals(psd_c, mags, s.rate_hz, ctrl, noise_model=noise, loop=config.loop,
-                              telescope=config.telescope, wfs=config.wfs, seed=s.seed)
+        # through the residual cache: the predictive design is the contrast scenario's
+        # of the same series and rate (whichever of the two comes first designs it)
+        res = cached_residuals(psd_c, mags, s.rate_hz, ctrl, noise, config.loop, s.seed,
+                               cache_dir)
         chk = simulate_residuals(psd_c, res, config.loop, n_frames=s.n_frames,
                                  n_realisations=s.n_realisations, seed=s.seed,
                                  n_samples=s.n_pupil_frames)

@@ -79,7 +79,7 @@ def series_modes(name_or_path: str, config: Config = Config(), *, seed: int = 0,
     ``series``: that series, when the caller has it already (:func:`get_series` of the
     same arguments), decomposed on a cache miss instead of being generated or read again.
     """
-    n_modes = n_modes or config.series.n_modes
+    n_modes = n_modes or config.series.pca_modes(name_or_path)
     key_src = name_or_path
     if name_or_path not in ("A", "B", "C", "random"):
         if not Path(name_or_path).is_file():

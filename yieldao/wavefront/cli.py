@@ -47,7 +47,7 @@ def _run(args, config, out: Path, step) -> list:
     step(f"series {args.series}")
     series = get_series(args.series, config, seed=args.seed, sample_rate_hz=args.rate,
                         highpass_hz=args.highpass_hz)
-    n_modes = config.series.n_modes if args.n_modes is None else args.n_modes
+    n_modes = config.series.pca_modes(args.series) if args.n_modes is None else args.n_modes
     if args.series == "random" and args.n_modes is None:
         n_modes = 120
     step(f"PCA of {series.n_frames} frames ({int(series.mask.sum())} pupil pixels)")
