@@ -68,6 +68,7 @@ def start_worker_server() -> bool:
         return False
     # POSIX-only in use: imported here, so that this module imports on every platform
     from multiprocessing import forkserver
+
     # the server inherits this environment: one BLAS thread, so that it holds no thread
     # when it forks (its workers set the same in init_worker); restored at once
     saved = {name: os.environ.get(name) for name in _THREAD_VARIABLES}
