@@ -15,10 +15,12 @@ came from.
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import shutil
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -54,6 +56,62 @@ def host_probe() -> str:
     return f"host probe: GEMM {gemm:.0f} GFLOP/s, numpy stream {stream:.1f} GB/s (1 thread)"
 
 
+class DescendantPeakMemory:
+    """Peak resident memory (``VmHWM``) of every descendant of this process, sampled every
+    ``interval_s`` from ``/proc`` (Linux; elsewhere :attr:`available` is False).
+
+    The pool's workers are children of the fork server, not of this process
+    (:mod:`yieldao._pool`), so ``getrusage(RUSAGE_CHILDREN)`` does not see them; each
+    one's high-water mark is read while it lives instead."""
+
+    def __init__(self, interval_s: float = 0.5):
+        self.available = Path("/proc/self/status").exists()
+        self.peaks: dict[int, int] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(interval_s,), daemon=True)
+
+    def __enter__(self):
+        if self.available:
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        if self.available:
+            self._thread.join()
+
+    def _run(self, interval_s):
+        while True:
+            self.sample()
+            if self._stop.wait(interval_s):
+                return
+
+    def sample(self):
+        parent = {}
+        for entry in os.listdir("/proc"):
+            if entry.isdigit():
+                try:
+                    stat = Path(f"/proc/{entry}/stat").read_text()
+                except OSError:
+                    continue
+                parent[int(entry)] = int(stat.rsplit(")", 1)[1].split()[1])
+        me, tree = os.getpid(), set()
+        for pid in parent:
+            p, seen = pid, 0
+            while p in parent and p != me and seen < 64:
+                p, seen = parent[p], seen + 1
+            if p == me and pid != me:
+                tree.add(pid)
+        for pid in tree:
+            try:
+                for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+                    if line.startswith("VmHWM:"):
+                        kb = int(line.split()[1])
+                        self.peaks[pid] = max(self.peaks.get(pid, 0), kb)
+            except OSError:
+                continue
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reduced", action="store_true")
@@ -63,17 +121,20 @@ def main(argv=None):
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="yieldao-bench-"))
     print(host_probe())
     try:
-        for label in ("cold", "warm"):
-            t0 = time.perf_counter()
-            numbers = run_demo(out, cfg, settings, progress=False)
-            wall = time.perf_counter() - t0
-            stages = ", ".join(f"{k} {v:.1f} s" for k, v in numbers.stage_times_s.items())
-            print(f"{label}: {wall:.1f} s ({stages}; report "
-                  f"{wall - sum(numbers.stage_times_s.values()):.1f} s)")
+        with DescendantPeakMemory() as workers:
+            for label in ("cold", "warm"):
+                t0 = time.perf_counter()
+                numbers = run_demo(out, cfg, settings, progress=False)
+                wall = time.perf_counter() - t0
+                stages = ", ".join(f"{k} {v:.1f} s" for k, v in numbers.stage_times_s.items())
+                print(f"{label}: {wall:.1f} s ({stages}; report "
+                      f"{wall - sum(numbers.stage_times_s.values()):.1f} s)")
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        print(f"peak resident memory {peak:.0f} MB (largest sweep worker {child:.0f} MB; "
-              f"scheduler {settings.scheduler!r})")
+        each = sorted(workers.peaks.values())
+        child = (f"largest other process {each[-1] / 1024:.0f} MB, sum of their peaks "
+                 f"{sum(each) / 1024:.0f} MB" if each else "no other process seen")
+        print(f"peak resident memory {peak:.0f} MB ({child}; scheduler "
+              f"{settings.scheduler!r})")
         print(host_probe())
     finally:
         if not args.out:

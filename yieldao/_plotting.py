@@ -88,7 +88,7 @@ def thin_log_minor_ticks(fig, max_decades: float = MINOR_TICK_MAX_DECADES) -> in
     (2-vCPU machine) they took 10.6 of the 26.4 s of CPU that drawing every figure cost.
     Axes of a few decades keep them.
     """
-    from matplotlib.ticker import NullLocator   # matplotlib is imported lazily (pyplot)
+    from matplotlib.ticker import NullLocator  # matplotlib is imported lazily (pyplot)
     n = 0
     for ax in fig.axes:
         for axis, lim in ((ax.xaxis, ax.get_xlim), (ax.yaxis, ax.get_ylim)):
