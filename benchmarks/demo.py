@@ -4,8 +4,12 @@ warm <= 10 s on 2 cores; the full-size demo takes longer, see the closing notes)
 
     python benchmarks/demo.py [--reduced] [--out DIR]
 
-``--reduced`` runs the CI's reduced demo (tests/conftest.py: 1600 frames, magnitudes every
-2, 300 EECs per star, a short time-domain check) instead of the default one.
+The default case runs the command itself, ``python -m yieldao.cli demo`` in a subprocess
+(its wall time includes its imports, and its pool's server starts before them, as for a
+user); the stage times come from its ``results.json``. ``--reduced`` runs the CI's reduced
+demo in this process (tests/conftest.py: 1600 frames, magnitudes every 2, 300 EECs per
+star, a short time-domain check; ``run_demo`` with those inputs, which the command line
+cannot express).
 
 It first prints a host-speed probe (single-thread float32 GEMM and a memory-bound numpy
 pass, before and after the runs): on the shared 2-core machines the same demo took from
@@ -15,9 +19,11 @@ came from.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import shutil
+import subprocess
 import sys
 import tempfile
 import threading
@@ -112,6 +118,29 @@ class DescendantPeakMemory:
                 continue
 
 
+def _machine_cpu_s() -> float:
+    """CPU time of the whole machine so far (user + nice + system, /proc/stat; NaN off
+    Linux): the pool's workers are not this process's children, and on a 2-core machine
+    the demo's wall time is about its CPU over 2."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:4]
+    except OSError:
+        return float("nan")
+    return sum(map(int, fields)) / os.sysconf("SC_CLK_TCK")
+
+
+def _run(out: Path, reduced: bool, cfg, settings):
+    """One demo into ``out``: (wall time [s], stage times {stage: s})."""
+    t0 = time.perf_counter()
+    if reduced:
+        numbers = run_demo(out, cfg, settings, progress=False)
+        return time.perf_counter() - t0, numbers.stage_times_s
+    subprocess.run([sys.executable, "-m", "yieldao.cli", "demo", "--out", str(out),
+                    "--no-progress"], check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    return wall, json.loads((out / "results.json").read_text())["stage_times_s"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reduced", action="store_true")
@@ -123,17 +152,16 @@ def main(argv=None):
     try:
         with DescendantPeakMemory() as workers:
             for label in ("cold", "warm"):
-                t0 = time.perf_counter()
-                numbers = run_demo(out, cfg, settings, progress=False)
-                wall = time.perf_counter() - t0
-                stages = ", ".join(f"{k} {v:.1f} s" for k, v in numbers.stage_times_s.items())
-                print(f"{label}: {wall:.1f} s ({stages}; report "
-                      f"{wall - sum(numbers.stage_times_s.values()):.1f} s)")
+                cpu0 = _machine_cpu_s()
+                wall, times = _run(out, args.reduced, cfg, settings)
+                stages = ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
+                print(f"{label}: {wall:.1f} s ({stages}; the rest {wall - sum(times.values()):.1f}"
+                      f" s: imports, report; machine CPU {_machine_cpu_s() - cpu0:.0f} s)")
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         each = sorted(workers.peaks.values())
-        child = (f"largest other process {each[-1] / 1024:.0f} MB, sum of their peaks "
-                 f"{sum(each) / 1024:.0f} MB" if each else "no other process seen")
-        print(f"peak resident memory {peak:.0f} MB ({child}; scheduler "
+        others = (f"the largest of the other processes {each[-1] / 1024:.0f} MB, the sum of "
+                  f"their peaks {sum(each) / 1024:.0f} MB" if each else "no other process seen")
+        print(f"peak resident memory: this process {peak:.0f} MB, {others} (scheduler "
               f"{settings.scheduler!r})")
         print(host_probe())
     finally:
