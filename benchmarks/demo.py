@@ -130,15 +130,17 @@ def _machine_cpu_s() -> float:
 
 
 def _run(out: Path, reduced: bool, cfg, settings):
-    """One demo into ``out``: (wall time [s], stage times {stage: s})."""
+    """One demo into ``out``: (wall time [s], the demo's own wall time [s] (``run_demo``,
+    without the command's imports), stage times {stage: s})."""
     t0 = time.perf_counter()
     if reduced:
         numbers = run_demo(out, cfg, settings, progress=False)
-        return time.perf_counter() - t0, numbers.stage_times_s
+        return time.perf_counter() - t0, numbers.wall_time_s, numbers.stage_times_s
     subprocess.run([sys.executable, "-m", "yieldao.cli", "demo", "--out", str(out),
                     "--no-progress"], check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
-    return wall, json.loads((out / "results.json").read_text())["stage_times_s"]
+    numbers = json.loads((out / "results.json").read_text())
+    return wall, numbers["wall_time_s"], numbers["stage_times_s"]
 
 
 def main(argv=None):
@@ -153,14 +155,15 @@ def main(argv=None):
         with DescendantPeakMemory() as workers:
             for label in ("cold", "warm"):
                 cpu0 = _machine_cpu_s()
-                wall, times = _run(out, args.reduced, cfg, settings)
+                wall, own, times = _run(out, args.reduced, cfg, settings)
                 stages = ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
-                print(f"{label}: {wall:.1f} s ({stages}; the rest {wall - sum(times.values()):.1f}"
-                      f" s: imports, report; machine CPU {_machine_cpu_s() - cpu0:.0f} s)")
+                print(f"{label}: {wall:.1f} s, the demo itself {own:.1f} s ({stages}; "
+                      f"machine CPU {_machine_cpu_s() - cpu0:.0f} s)")
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         each = sorted(workers.peaks.values())
-        others = (f"the largest of the other processes {each[-1] / 1024:.0f} MB, the sum of "
-                  f"their peaks {sum(each) / 1024:.0f} MB" if each else "no other process seen")
+        others = (f"the largest of the other processes {each[-1] / 1024:.0f} MB (the sum of "
+                  f"their {len(each)} peaks, which need not coincide, {sum(each) / 1024:.0f} "
+                  "MB)" if each else "no other process seen")
         print(f"peak resident memory: this process {peak:.0f} MB, {others} (scheduler "
               f"{settings.scheduler!r})")
         print(host_probe())
