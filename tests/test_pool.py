@@ -71,3 +71,17 @@ def test_auto_scheduler_on_one_core_starts_no_server(monkeypatch):
     monkeypatch.setattr(os, "cpu_count", lambda: 1)
     assert not runs_local_pool(["demo"])
     assert runs_local_pool(["demo", "--scheduler", "processes"])
+
+
+def test_a_server_that_cannot_start_leaves_spawn(monkeypatch):
+    """The fork server needs a Unix socket in the temporary directory; without one the
+    pools fall back to "spawn" instead of failing."""
+    from multiprocessing import forkserver
+
+    def no_socket():
+        raise PermissionError(13, "read-only temporary directory")
+    monkeypatch.setattr(forkserver, "ensure_running", no_socket)
+    assert _pool.start_worker_server() is False
+    with _pool.process_pool(1) as pool:
+        assert pool._mp_context.get_start_method() == "spawn"
+        assert pool.submit(os.getpid).result() != os.getpid()

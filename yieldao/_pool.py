@@ -61,7 +61,9 @@ def start_worker_server() -> bool:
     The command line calls this first for commands that run a pool (``yieldao demo``),
     so that the server's imports overlap the command's own: measured on the cold demo
     (2 vCPUs), the first worker job started ~6 s sooner. A server with no pool to serve
-    costs one background import and ends with the process.
+    costs one background import and ends with the process. Returns False too when the
+    server cannot start (it needs a Unix socket in the temporary directory): the pools
+    then use "spawn".
     """
     ctx = worker_context()
     if ctx.get_start_method() != "forkserver":
@@ -75,6 +77,8 @@ def start_worker_server() -> bool:
     os.environ.update({name: "1" for name in _THREAD_VARIABLES})
     try:
         forkserver.ensure_running()
+    except OSError:          # no socket here (e.g. a read-only temporary directory)
+        return False
     finally:
         for name, value in saved.items():
             if value is None:
@@ -129,8 +133,11 @@ def init_worker():
 
 def process_pool(n_workers: int | None = None) -> cf.ProcessPoolExecutor:
     """A local process pool of ``n_workers`` (None: every core) started by
-    :func:`worker_context` (module notes). Each worker uses one BLAS thread and reuses
-    the memory it frees (:func:`init_worker`)."""
-    start_worker_server()                 # no-op when it runs already or cannot run
-    return cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=worker_context(),
+    :func:`worker_context` (module notes; "spawn" when the fork server cannot start).
+    Each worker uses one BLAS thread and reuses the memory it frees (:func:`init_worker`)."""
+    ctx = worker_context()
+    # no-op when the server runs already; "spawn" when it cannot start
+    if ctx.get_start_method() == "forkserver" and not start_worker_server():
+        ctx = multiprocessing.get_context("spawn")
+    return cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx,
                                   initializer=init_worker)
