@@ -31,6 +31,7 @@ from ..errors import InputError
 __all__ = ["scenario_label", "run_sweep", "check_scheduler_reachable", "process_pool",
            "resolve_scheduler", "one_blas_thread", "reuse_freed_memory", "init_worker"]
 
+
 def resolve_scheduler(scheduler):
     """``"auto"`` -> ``"processes"`` on a multi-core machine, else None (serial); any
     other value unchanged."""
