@@ -27,8 +27,13 @@ import os
 
 from threadpoolctl import threadpool_limits
 
-__all__ = ["WORKER_MODULES", "worker_context", "start_worker_server", "process_pool",
-           "one_blas_thread", "reuse_freed_memory", "init_worker"]
+__all__ = ["WORKER_MODULES", "DEFAULT_SCHEDULER", "resolve_scheduler", "worker_context",
+           "start_worker_server", "process_pool", "one_blas_thread", "reuse_freed_memory",
+           "init_worker"]
+
+#: Where the demo runs its pieces unless told otherwise (``DemoSettings.scheduler``, the
+#: ``--scheduler`` option of ``yieldao demo``): see :func:`resolve_scheduler`.
+DEFAULT_SCHEDULER = "auto"
 
 #: Modules the fork server imports for its workers: every stage and the pipeline that
 #: composes them (what the demo's jobs need), and the parent's main module, as
@@ -41,6 +46,14 @@ _THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS
 #: glibc ``mallopt`` parameters (malloc.h) and the values :func:`reuse_freed_memory` sets.
 _M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4
 _TRIM_THRESHOLD_BYTES = 1 << 30
+
+
+def resolve_scheduler(scheduler):
+    """``"auto"`` -> ``"processes"`` on a multi-core machine, else None (serial); any
+    other value unchanged."""
+    if isinstance(scheduler, str) and scheduler == "auto":
+        return "processes" if (os.cpu_count() or 1) > 1 else None
+    return scheduler
 
 
 def worker_context():

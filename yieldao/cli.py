@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import re
 import sys
 
@@ -22,7 +21,7 @@ from tqdm.auto import tqdm
 
 from . import __version__
 from ._io import check_output_dir
-from ._pool import start_worker_server
+from ._pool import DEFAULT_SCHEDULER, resolve_scheduler, start_worker_server
 from .config import config_to_toml, load_config
 from .defaults import parse_magnitudes
 from .errors import InputError
@@ -243,19 +242,20 @@ POOL_COMMANDS = ("demo",)
 def runs_local_pool(argv) -> bool:
     """Whether the command line ``argv`` (without the program name) runs one of
     :data:`POOL_COMMANDS` on local processes, read before the parser exists (building it
-    imports every stage): the command is the first argument not starting with "-"; the
-    scheduler is "auto" (on a multi-core machine) or "processes"."""
+    imports every stage): the command is the first argument not starting with "-"; its
+    ``--scheduler`` (default :data:`~yieldao._pool.DEFAULT_SCHEDULER`) resolves to local
+    processes (:func:`~yieldao._pool.resolve_scheduler`)."""
     argv = [str(a) for a in argv]
     words = [a for a in argv if not a.startswith("-")]
     if not words or words[0] not in POOL_COMMANDS:
         return False
-    scheduler = "auto"
+    scheduler = DEFAULT_SCHEDULER
     for i, a in enumerate(argv):
         if a == "--scheduler" and i + 1 < len(argv):
             scheduler = argv[i + 1]
         elif a.startswith("--scheduler="):
             scheduler = a.split("=", 1)[1]
-    return scheduler == "processes" or (scheduler == "auto" and (os.cpu_count() or 1) > 1)
+    return resolve_scheduler(scheduler) == "processes"
 
 
 def main(argv=None) -> int:

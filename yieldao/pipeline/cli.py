@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .._pool import DEFAULT_SCHEDULER
 from ..cli import add_progress_argument
 from ..cli import positive_int as _positive_int
 from .demo import DemoSettings, run_demo
@@ -18,7 +19,7 @@ def add_arguments(p):
                    help="paper sizes: 1e4 EECs per star and a 0.5-mag LGS yield sweep")
     p.add_argument("--seed", type=int, default=0,
                    help="temporal realisation of the synthetic series (default 0)")
-    p.add_argument("--scheduler", default="auto",
+    p.add_argument("--scheduler", default=DEFAULT_SCHEDULER,
                    help="contrast sweep: 'auto' (default: local processes on a multi-core "
                         "machine), 'serial', 'processes' or a Dask scheduler tcp://host:port")
     p.add_argument("--workers", type=_positive_int, default=None,

@@ -28,6 +28,7 @@ from tqdm.auto import tqdm
 
 from .._io import NpzCache, atomic_path, content_key
 from .._jit import precompile
+from .._pool import DEFAULT_SCHEDULER, process_pool, resolve_scheduler
 from ..ao import optimize as ao_optimize
 from ..ao import stability as ao_stability
 from ..ao.plots import plot_psd_before_after, plot_residuals_vs_magnitude, plot_transfer_functions
@@ -57,7 +58,7 @@ from .results import (AOSummary, ContrastSummary, DemoResults, RateCrossover, Se
 from .scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask, figure12_scenarios,
                        figure13_scenarios, predictive_design_for, scenario_sweep_compute)
 from .sensors import wfs_for
-from .sweep import process_pool, resolve_scheduler, run_sweep, scenario_label
+from .sweep import run_sweep, scenario_label
 from .validate import DEMO_VALIDATION, ValidationSettings, demo_validation
 
 __all__ = ["DemoSettings", "run_demo", "wavefront_stage", "ao_stage", "contrast_stage",
@@ -76,7 +77,7 @@ class DemoSettings:
     #: Contrast sweep execution (:func:`yieldao.pipeline.sweep.run_sweep`): "auto" = a
     #: local process pool when the machine has more than one core, else serial; or
     #: None / "serial", "processes", a Dask address. Every choice gives the same numbers.
-    scheduler: str | None = "auto"
+    scheduler: str | None = DEFAULT_SCHEDULER
     n_workers: int | None = None
     compare_series_yields: bool = True
     #: Sizes of the time-domain check (None: ``validate.DEMO_VALIDATION``).

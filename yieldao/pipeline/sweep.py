@@ -18,26 +18,18 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
-import os
 import sys
 from pathlib import Path
 
 from tqdm.auto import tqdm
 
 from .._io import NpzCache, content_key
-from .._pool import init_worker, one_blas_thread, process_pool, reuse_freed_memory
+from .._pool import (init_worker, one_blas_thread, process_pool, resolve_scheduler,
+                     reuse_freed_memory)
 from ..errors import InputError
 
 __all__ = ["scenario_label", "run_sweep", "check_scheduler_reachable", "process_pool",
            "resolve_scheduler", "one_blas_thread", "reuse_freed_memory", "init_worker"]
-
-
-def resolve_scheduler(scheduler):
-    """``"auto"`` -> ``"processes"`` on a multi-core machine, else None (serial); any
-    other value unchanged."""
-    if isinstance(scheduler, str) and scheduler == "auto":
-        return "processes" if (os.cpu_count() or 1) > 1 else None
-    return scheduler
 
 
 def _key(scenario) -> str:

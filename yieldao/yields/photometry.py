@@ -33,8 +33,7 @@ from ..errors import InputError, check_positive
 
 __all__ = ["Band", "detection_band", "characterisation_band", "exposure_time_s",
            "photon_color_factor", "star_photon_flux", "count_rates", "count_rate_terms",
-           "CountRateTerms",
-           "exozodi_factor", "validate_params"]
+           "CountRateTerms", "exozodi_factor", "validate_params"]
 
 _BOLTZMANN_J_K = 1.380_649e-23
 V_BAND_M = 550e-9  # reference wavelength of V magnitudes and of the zero point
