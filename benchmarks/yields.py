@@ -1,8 +1,10 @@
 """Benchmark of the yield engine on the full ExoCat-1 (prints measured figures).
 
-Targets (issue 6): completeness curves for the full catalogue <= 60 s on 2 cores;
-allocation <= 2 s once curves exist; the convex allocation at least as good as a direct
-SLSQP optimisation and much faster. Also prints the scenario summary for the synthetic
+Targets (issue 6, issue 26): the allocation over the full catalogue with the default
+dynamic completeness (10,000 EECs per star: draw, pruning, orbit photometry, curves and
+allocation) <= 60 s on 2 cores; allocation <= 2 s once curves exist; the convex
+allocation at least as good as a direct SLSQP optimisation and much faster. Also prints
+the single-visit curves' time for comparison and the scenario summary for the synthetic
 paper-shaped map of :mod:`yieldao.yields.examples`.
 
     python benchmarks/yields.py            # 1e4 EECs per star (the default)
@@ -21,7 +23,7 @@ from yieldao.yields.catalog import load_catalog
 from yieldao.yields.completeness import completeness_curves, contrast_profiles
 from yieldao.yields.examples import example_contrast_map, example_open_loop_map
 from yieldao.yields.optimizer import allocate, allocate_slsqp
-from yieldao.yields.scenarios import prepare, run_scenarios, summary_table
+from yieldao.yields.scenarios import curves_for, prepare, run_scenarios, summary_table
 
 
 def main() -> None:
@@ -49,10 +51,24 @@ def main() -> None:
 
     prof = contrast_profiles(cmap, n, static=True, p=p)
     t0 = time.perf_counter()
-    cc = completeness_curves(setup.photometry, prof, 0.5, p)
+    cc = curves_for(setup, prof, 0.5)
     t_cc = time.perf_counter() - t0
-    print(f"completeness curves, full catalogue, one scenario: {t_cc:.2f} s "
-          f"(setup + curves = {t_prep + t_cc:.1f} s; target <= 60 s)")
+    t0 = time.perf_counter()
+    a = allocate(cc, p)
+    t_a = time.perf_counter() - t0
+    print(f"dynamic completeness curves ({p.orbit_phase_samples} phases, "
+          f"{p.min_visits}-{p.max_visits} visits, {len(p.revisit_delays_yr)} delays), full "
+          f"catalogue, one scenario: {t_cc:.2f} s; allocation {t_a:.2f} s; setup + curves + "
+          f"allocation = {t_prep + t_cc + t_a:.1f} s (target <= 60 s); stable yield "
+          f"{a.yield_eecs:.2f} EECs at floor 1/2")
+    sp = dataclasses.replace(p, survey_model="single-visit")
+    t0 = time.perf_counter()
+    ssetup = prepare(cmap, catalog=cat, no_ao_map=noao, params=sp)
+    t_sprep = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    scc = completeness_curves(ssetup.photometry, prof, 0.5, sp)
+    print(f"single-visit (the lower case): setup {t_sprep:.1f} s, curves "
+          f"{time.perf_counter() - t0:.2f} s, stable yield {allocate(scc, sp).yield_eecs:.2f}")
 
     for solver in ("exact", "HIGHS"):
         allocate(cc, p, solver=solver)  # warm-up (imports)
@@ -71,7 +87,10 @@ def main() -> None:
     sub = dataclasses.replace(cc, completeness=cc.completeness[best],
                               geometric_completeness=cc.geometric_completeness[best],
                               char_time_s=cc.char_time_s[best], cost_s=cc.cost_s[best],
-                              expected_eecs=cc.expected_eecs[best])
+                              expected_eecs=cc.expected_eecs[best],
+                              **{f: getattr(cc, f)[best] for f in (
+                                  "option_exposure_s", "option_visits", "option_delay_yr")
+                                 if getattr(cc, f) is not None})
     budget = a.budget_s * 0.5
     t0 = time.perf_counter()
     ac = allocate(sub, p, budget_s=budget)

@@ -12,9 +12,11 @@ from yieldao.pipeline.demo import contrast_stage, yield_stage
 
 out, cache, cfg, s, mags, _ = setup(__doc__.splitlines()[0], "studies-out/yields")
 _, by, _, _ = contrast_stage(out, cfg, s, mags, cache)
-summary, yields, revisit, comparison = yield_stage(out, cfg, s, by, cache)
+summary, yields, single, comparison, conventions = yield_stage(out, cfg, s, by, cache)
 print(json.dumps(yields.to_dict(), indent=1))
-if revisit is not None:
-    print(json.dumps(revisit.to_dict(prefix="revisit_"), indent=1))
+if single is not None:
+    print(json.dumps(single.to_dict(prefix="single_visit_"), indent=1))
 if comparison is not None:
     print(comparison.to_string(index=False))
+if conventions is not None:
+    print(conventions.to_string(index=False))

@@ -68,7 +68,7 @@ def reduced_demo_inputs():
                                                           n_pupil_frames=100,
                                                           n_truncation_frames=100),
                             rate_study_models=("photon+RON",), sensor_study=("zernike",),
-                            random_controlled_modes=20)
+                            random_controlled_modes=20, convention_planets_per_star=100)
     return cfg, settings
 
 

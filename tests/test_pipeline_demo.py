@@ -14,7 +14,8 @@ EXPECTED_FILES = [
     "contrast/fig10_contrast_vs_magnitude.png", "contrast/fig12_npix_rate_sweep.png",
     "contrast/fig13_random_segments.png", "fig11_relative_yield_vs_lgs_magnitude.png",
     "yields/summary_C_predictive.csv", "yields/ngs_weighting_table.csv",
-    "yields/catalogue_yield_table.csv"]
+    "yields/catalogue_yield_table.csv", "yields/conventions_stable_noao.csv",
+    "yields/summary_C_predictive_single_visit.csv"]
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +34,18 @@ def test_reduced_demo_writes_every_table_figure_and_the_report(reduced_run):
     # results.json is the typed results' flat form, key for key
     assert saved == json.loads(json.dumps(numbers.to_dict(), default=float))
     assert saved["stable_yield_f0.1"] == numbers.yields.stable_eecs[0.1]
-    assert "**Revisit credit**" in report and (out / "yields/summary_C_predictive_revisits.csv"
-                                               ).is_file()
+    assert "**Survey model: dynamic completeness**" in report
+    assert "**Single-visit completeness**" in report and (
+        out / "yields/summary_C_predictive_single_visit.csv").is_file()
+    assert "floor 1/10 over floor 1/2" in report           # the floor-sensitivity claim
+    # issue 26: the measured causes, one convention at a time, each a run of its own
+    assert "### Why the yields differ from the paper (measured)" in report
+    conv = numbers.conventions
+    assert list(conv)[0] == "package defaults" and len(conv) == 6
+    base = conv["package defaults"]
+    assert conv["count characterisable EECs only"]["stable_f0.5"] < base["stable_f0.5"]
+    assert conv["single-visit completeness"]["stable_f0.5"] < base["stable_f0.5"]
+    assert saved["conventions"] == conv
 
 
 def test_reduced_demo_follows_the_papers_pattern(reduced_run):
@@ -46,11 +57,12 @@ def test_reduced_demo_follows_the_papers_pattern(reduced_run):
         assert y.lgs_m4_rel[f] > y.no_ao_rel[f]            # a bright LGS recovers yield
         assert y.lgs_m4_rel[f] >= y.ngs_weighted_rel[f] - 1e-9
     assert n.contrast.C_contrast_gain_V0 > 1
-    # issue 10: the revisit case (credit at any of six visits) can only add completeness
-    v = n.revisit
-    assert v.detection_epochs == 6
+    # issue 26: the default survey credits revisits on the planets' orbits; the
+    # single-visit lower case beside it detects fewer EECs in the same time
+    v = n.single_visit
+    assert y.survey_model == "dynamic" and v.survey_model == "single-visit"
     for f in y.floors:
-        assert v.stable_eecs[f] >= y.stable_eecs[f] * (1 - 1e-9)
+        assert y.stable_eecs[f] > 1.2 * v.stable_eecs[f]
 
 
 def test_warm_rerun_reuses_the_cache(reduced_run):

@@ -25,13 +25,18 @@ def test_every_rung_changes_exactly_one_field():
         prev = p
 
 
-def test_revisit_rung_uses_the_revisit_option():
-    *_, last = ladder.ladder_params(YieldParams())
-    assert last[1] == {"detection_epochs": YieldParams().min_visits}
-    assert last[3].detection_epochs == last[3].min_visits > 1
+def test_the_ladder_starts_from_the_dynamic_default_and_names_the_conventions():
+    rungs = ladder.ladder_params(YieldParams())
+    assert rungs[0][3].survey_model == "dynamic"
+    changed = {k for _, change, *_ in rungs for k in change}
+    assert {"exozodi_distance", "noise_floor_reference", "count_rule",
+            "collecting_area_m2", "optics_throughput", "quantum_efficiency"} <= changed
+    side = ladder.side_params(YieldParams())
+    assert [s[3].survey_model for s in side] == ["single-visit", "single-visit"]
+    assert side[1][3].detection_epochs == YieldParams().min_visits
 
 
 def test_change_text_names_old_and_new():
     rungs = ladder.ladder_params(YieldParams())
-    txt = ladder._change_text(rungs[2][4], None)
+    txt = ladder._change_text(rungs[4][4], None)
     assert txt == "optics_throughput: 0.35 -> 0.3248"

@@ -7,13 +7,15 @@ import pytest
 
 from yieldao.defaults import ARCSEC_PER_RAD, AU_M, EARTH_RADIUS_M, PARSEC_M, YieldParams
 from yieldao.errors import InputError
-from yieldao.yields.completeness import (_revisit_histograms, completeness_curves,
-                                         contrast_profiles, dynamic_completeness_curves,
+from yieldao.yields.completeness import (completeness_curves, contrast_profiles,
                                          field_of_view_arcsec, planet_photometry,
                                          planet_times_s, time_grid_s)
 from yieldao.yields.examples import example_contrast_map
 from yieldao.yields.optimizer import allocate
-from yieldao.yields.population import EECPopulation, draw_eec_population
+from yieldao.yields.population import (EECPopulation, draw_eec_population,
+                                       lambert_of_cos_one, orbit_geometry)
+from yieldao.yields.revisits import (_grid_buckets, dynamic_completeness_curves,
+                                     orbit_photometry, orbit_times_s, revisit_histograms)
 
 from yields_helpers import small_catalog
 
@@ -30,12 +32,13 @@ def setting():
     return cat, cmap, contrast_profiles(cmap, len(cat), -4.0, p=P)
 
 
-def _brute_force(cat, cmap, prof, p, seed, n_visits, delay_yr):
+def _brute_force(cat, cmap, prof, p, seed, n_visits, delay_yr, ratio=1.0):
     """Revisit simulation of the test's own: planets drawn here, propagated on exact
     circular Keplerian orbits to each visit (no phase table), each visit's detection time
     from the package's exposure-time calculator; completeness at each time-grid exposure
-    (detected at some visit) and the expected characterisation charge at the visit of the
-    first detection."""
+    (detected at some visit; the visits after the first with ``ratio`` times the first's
+    exposure) and the expected characterisation charge at the visit of the first
+    detection."""
     rng = np.random.default_rng(seed)
     n = p.n_planets_per_star
     rows = []
@@ -74,8 +77,9 @@ def _brute_force(cat, cmap, prof, p, seed, n_visits, delay_yr):
     compl = np.empty((len(cat), tg.size))
     char = np.empty((len(cat), tg.size))
     char_err = np.empty((len(cat), tg.size))
+    exposure = np.r_[1.0, np.full(n_visits - 1, ratio)]
     for k, tau in enumerate(tg):
-        seen = t_det <= tau
+        seen = t_det <= tau * exposure
         compl[:, k] = seen.any(axis=2).mean(axis=1)
         first = np.argmax(seen, axis=2)                       # the first detecting visit
         tc = np.take_along_axis(t_char, first[..., None], axis=2)[..., 0]
@@ -87,10 +91,14 @@ def _brute_force(cat, cmap, prof, p, seed, n_visits, delay_yr):
     return compl, char, char_err
 
 
+def _orbit_phot(cat, cmap, p):
+    pop = draw_eec_population(cat, p, field_arcsec=field_of_view_arcsec(p), n_epochs=1,
+                              whole_orbits=True)
+    return orbit_photometry(cat, cmap, p, population=pop), pop
+
+
 def _dynamic(cat, cmap, prof, p):
-    pop = draw_eec_population(cat, p, field_arcsec=field_of_view_arcsec(p),
-                              n_epochs=p.orbit_phase_samples, orbit_phase_grid=True)
-    phot = planet_photometry(cat, cmap, p, population=pop)
+    phot, _ = _orbit_phot(cat, cmap, p)
     cc = dynamic_completeness_curves(phot, prof, 0.5, p)
     # one delay and one number of visits: the options are the time grid, sorted by cost
     order = np.argsort(cc.option_exposure_s, axis=1)
@@ -121,34 +129,154 @@ def test_dynamic_completeness_agrees_with_a_brute_force_revisit_simulation(setti
     assert ref_char[:, -1].min() > 100.0
 
 
-def test_one_visit_is_the_single_visit_completeness_of_the_first_phase(setting):
-    # exact: with one visit, the dynamic curves are the single-visit curves of the
-    # population's phase-0 samples (the same planets)
+CONVENTIONS = ({}, {"exozodi_distance": "projected"},
+               {"noise_floor_reference": "stellar-leakage"}, {"count_rule": "characterisable"})
+
+
+def test_unequal_revisit_exposures_agree_with_the_brute_force(setting):
+    # revisits at half the first visit's exposure: the kernel's rescaled bins against the
+    # brute force's own detection rule (t_det <= 0.5 tau after the first visit)
     cat, cmap, prof = setting
-    p = dataclasses.replace(P, n_planets_per_star=2000, min_visits=1, max_visits=1)
-    pop = draw_eec_population(cat, p, field_arcsec=field_of_view_arcsec(p),
-                              n_epochs=p.orbit_phase_samples, orbit_phase_grid=True)
-    dyn = dynamic_completeness_curves(planet_photometry(cat, cmap, p, population=pop), prof,
-                                      0.5, p)
-    m = p.orbit_phase_samples
-    first = dataclasses.replace(pop, n_epochs=1, orbit_phase_grid=False, **{
-        f: getattr(pop, f)[::m] for f in ("star_index", "semi_major_axis_au",
-                                          "radius_rearth", "phase_angle_rad",
-                                          "separation_arcsec", "flux_ratio", "period_yr")})
-    single = completeness_curves(planet_photometry(cat, cmap, p, population=first), prof,
+    p = dataclasses.replace(P, n_planets_per_star=8000, revisit_exposure_ratios=(0.5,))
+    compl, char, cc = _dynamic(cat, cmap, prof, p)
+    assert np.all(cc.option_revisit_ratio == 0.5)
+    ref, _, _ = _brute_force(cat, cmap, prof, p, seed=7, n_visits=6, delay_yr=DELAY_YR,
+                             ratio=0.5)
+    sigma = np.sqrt(2 * ref * (1 - ref) / p.n_planets_per_star)
+    assert np.all(np.abs(compl - ref) <= 4 * sigma + 0.005)
+    equal, _, _ = _dynamic(cat, cmap, prof, P)
+    assert np.all(compl <= equal + 4 * sigma + 0.005)        # shorter revisits see less
+    tg = time_grid_s(p)
+    np.testing.assert_allclose(
+        np.take_along_axis(cc.cost_s, np.argsort(cc.option_exposure_s, axis=1), axis=1)
+        - char, np.broadcast_to(p.overhead_multiplier * tg * (1 + 5 * 0.5)
+                                + 6 * p.overhead_fixed_s, char.shape), rtol=1e-9)
+
+
+@pytest.mark.parametrize("convention", CONVENTIONS, ids=lambda c: "-".join(c.values()) or
+                         "defaults")
+def test_one_visit_is_the_single_visit_completeness_of_the_same_planets(setting, convention):
+    # with one visit, the dynamic curves are the single-visit curves: the whole-orbit draw
+    # holds the single-visit planets (the same random stream) plus those outside the
+    # field at their first phase; the two photometries differ only in rounding, so at
+    # most a planet per star may fall on the other side of a time-grid node. The two
+    # paths implement each AYO convention separately (array terms vs the kernel's).
+    cat, cmap, prof = setting
+    p = dataclasses.replace(P, n_planets_per_star=2000, min_visits=1, max_visits=1,
+                            **convention)
+    phot, _ = _orbit_phot(cat, cmap, p)
+    dyn = dynamic_completeness_curves(phot, prof, 0.5, p)
+    pop = draw_eec_population(cat, p, field_arcsec=field_of_view_arcsec(p))
+    single = completeness_curves(planet_photometry(cat, cmap, p, population=pop), prof,
                                  0.5, p)
     order = np.argsort(dyn.option_exposure_s, axis=1)
-    np.testing.assert_array_equal(np.take_along_axis(dyn.completeness, order, axis=1),
-                                  single.completeness)
+    got = np.take_along_axis(dyn.completeness, order, axis=1)
+    assert single.completeness[:, -1].min() > 0.03
+    np.testing.assert_allclose(got, single.completeness, rtol=0, atol=1.01 / 2000)
+    np.testing.assert_allclose(np.take_along_axis(dyn.char_time_s, order, axis=1),
+                               single.char_time_s, rtol=2e-3, atol=1.0)
+
+
+@pytest.mark.parametrize("convention", CONVENTIONS[:3], ids=lambda c: "-".join(c.values())
+                         or "defaults")
+def test_orbit_photometry_is_the_array_photometry_at_the_phase_samples(setting, convention):
+    # the kernel's factorised count rates and geometry (rotated phases, Lambert from
+    # cos beta, bucketed node search) against planet_photometry's array terms of a
+    # population built here at the same phases
+    cat, cmap, prof = setting
+    p = dataclasses.replace(P, n_planets_per_star=300, **convention)
+    phot, pop = _orbit_phot(cat, cmap, p)
+    m = 12
+    theta = pop.orbit_phase_rad[:, None] + 2 * np.pi * np.arange(m) / m
+    ci = pop.cos_inclination[:, None]
+    a = pop.semi_major_axis_au[:, None]
+    proj = np.sqrt(np.cos(theta) ** 2 + (np.sin(theta) * ci) ** 2)
+    beta = np.arccos(np.clip(np.sin(theta) * np.sqrt(1 - ci ** 2), -1, 1))
+    sep = (a * proj * AU_M / (cat.distance_pc[pop.star_index][:, None] * PARSEC_M)
+           * ARCSEC_PER_RAD)
+    phi = (np.sin(beta) + (np.pi - beta) * np.cos(beta)) / np.pi
+    flux = p.geometric_albedo * phi * (pop.radius_rearth[:, None] * EARTH_RADIUS_M
+                                       / (a * AU_M)) ** 2
+    rep = np.repeat
+    table = EECPopulation(n_per_star=pop.n_per_star, n_stars=len(cat),
+                          star_index=rep(pop.star_index, m),
+                          semi_major_axis_au=rep(pop.semi_major_axis_au, m),
+                          radius_rearth=rep(pop.radius_rearth, m),
+                          phase_angle_rad=beta.ravel(), separation_arcsec=sep.ravel(),
+                          flux_ratio=flux.ravel(), seed=0, n_epochs=m)
+    ref_det, ref_char = planet_times_s(planet_photometry(cat, cmap, p, population=table),
+                                       prof, 0.5)
+    for band, ref in (("detection", ref_det), ("characterisation", ref_char)):
+        got = orbit_times_s(phot, prof, 0.5, m, band=band, p=p).ravel()
+        fin = np.isfinite(ref)
+        assert fin.mean() > 0.1
+        np.testing.assert_array_equal(np.isfinite(got), fin)
+        np.testing.assert_allclose(got[fin], ref[fin], rtol=1e-9)
+    shortest = orbit_times_s(phot, prof, 0.5, m, shortest=True, p=p)
+    np.testing.assert_array_equal(shortest, orbit_times_s(phot, prof, 0.5, m, p=p).min(axis=1))
+
+
+def test_revisit_histograms_match_a_numpy_transcription(setting):
+    # the compiled revisit loop against numpy on the kernel's own phase tables: nearest
+    # phase sample of each visit, running minimum, first-detection charge
+    cat, cmap, prof = setting
+    p = dataclasses.replace(P, n_planets_per_star=400, max_visits=7, min_visits=3,
+                            orbit_phase_samples=16)
+    phot, _ = _orbit_phot(cat, cmap, p)
+    delays = np.array([0.07, 0.3])
+    counts, charge = revisit_histograms(phot, prof, 0.5, p, delays)
+    m = p.orbit_phase_samples
+    td = orbit_times_s(phot, prof, 0.5, m)
+    tc = orbit_times_s(phot, prof, 0.5, m, band="characterisation")
+    ch = np.where(tc <= p.max_single_observation_s,
+                  p.overhead_multiplier * tc + p.overhead_fixed_s, 0.0)
+    tg = time_grid_s(p)
+    star = phot.star_index
+    for d, delay in enumerate(delays):
+        j = np.arange(p.max_visits)
+        idx = np.rint(j[None, :] * delay / phot.period_yr[:, None] * m).astype(int) % m
+        t_vis = np.take_along_axis(td, idx, axis=1)
+        first_ok = np.minimum.accumulate(t_vis, axis=1)
+        for jj in range(p.max_visits):
+            for b in (5, 20, 40, tg.size - 1):
+                seen = first_ok[:, jj] <= tg[b]
+                ref = np.bincount(star[seen], minlength=len(cat))
+                np.testing.assert_array_equal(counts[:, d, 0, jj, b], ref)
+                first = np.argmax(t_vis[:, :jj + 1] <= tg[b], axis=1)
+                c = np.where(seen, np.take_along_axis(ch, idx[np.arange(len(idx)), first][:, None],
+                                                      axis=1)[:, 0], 0.0)
+                np.testing.assert_allclose(charge[:, d, 0, jj, b],
+                                           np.bincount(star, weights=c, minlength=len(cat)),
+                                           rtol=1e-9, atol=1e-6)
+
+
+def test_grid_buckets_find_the_searchsorted_node():
+    rng = np.random.default_rng(3)
+    grid = np.sort(np.r_[0.5, 40.0, rng.uniform(0.5, 40.0, 60)])
+    bucket, scale = _grid_buckets(grid)
+    x = np.r_[grid, rng.uniform(0.5, 40.0, 5000)]
+    lo = bucket[np.minimum(((x - grid[0]) * scale).astype(int), bucket.size - 1)]
+    for i in range(x.size):
+        while grid[lo[i]] < x[i]:
+            lo[i] += 1
+    np.testing.assert_array_equal(lo, np.searchsorted(grid, x, side="left"))
+
+
+def test_lambert_from_cos_and_the_orbit_geometry_are_the_closed_forms():
+    beta = np.linspace(0.0, np.pi, 1001)
+    np.testing.assert_allclose([lambert_of_cos_one(c) for c in np.cos(beta)],
+                               (np.sin(beta) + (np.pi - beta) * np.cos(beta)) / np.pi,
+                               atol=1e-12)
+    th, ci = np.meshgrid(np.linspace(0, 2 * np.pi, 37), np.linspace(0, 1, 11))
+    proj, b = orbit_geometry(th, ci)
+    np.testing.assert_allclose(proj, np.hypot(np.cos(th), np.sin(th) * ci), rtol=1e-14)
+    np.testing.assert_allclose(np.cos(b), np.sin(th) * np.sqrt(1 - ci ** 2), atol=1e-12)
 
 
 def test_more_visits_never_detect_fewer_planets(setting):
     cat, cmap, prof = setting
     p = dataclasses.replace(P, n_planets_per_star=2000, max_visits=10)
-    pop = draw_eec_population(cat, p, field_arcsec=field_of_view_arcsec(p),
-                              n_epochs=p.orbit_phase_samples, orbit_phase_grid=True)
-    cc = dynamic_completeness_curves(planet_photometry(cat, cmap, p, population=pop), prof,
-                                     0.5, p)
+    cc = dynamic_completeness_curves(_orbit_phot(cat, cmap, p)[0], prof, 0.5, p)
     k = time_grid_s(p).size
     for s in range(len(cat)):
         v, t = cc.option_visits[s], cc.option_exposure_s[s]
@@ -163,10 +291,7 @@ def test_allocation_of_dynamic_curves_respects_the_budget_and_the_six_visits(set
     cat, cmap, prof = setting
     p = dataclasses.replace(P, n_planets_per_star=2000, max_visits=8,
                             revisit_delays_yr=(0.1, 0.2, 0.4))
-    pop = draw_eec_population(cat, p, field_arcsec=field_of_view_arcsec(p),
-                              n_epochs=p.orbit_phase_samples, orbit_phase_grid=True)
-    cc = dynamic_completeness_curves(planet_photometry(cat, cmap, p, population=pop), prof,
-                                     0.5, p)
+    cc = dynamic_completeness_curves(_orbit_phot(cat, cmap, p)[0], prof, 0.5, p)
     budget = 20 * 86400.0
     a = allocate(cc, p, budget_s=budget)
     assert a.used_s <= budget * (1 + 1e-9) and a.n_targets >= 1
@@ -178,37 +303,16 @@ def test_allocation_of_dynamic_curves_respects_the_budget_and_the_six_visits(set
     np.testing.assert_allclose(a.total_time_s[obs], expected[obs], rtol=1e-12)
 
 
-def test_revisit_kernel_matches_a_numpy_transcription():
-    rng = np.random.default_rng(5)
-    n_pl, m, n_vis, n_st = 500, 12, 7, 3
-    t_det = np.where(rng.uniform(size=(n_pl, m)) < 0.3, np.inf, 10 ** rng.uniform(1, 6, (n_pl, m)))
-    charge = rng.uniform(0, 1e5, (n_pl, m))
-    period = rng.uniform(0.3, 2.0, n_pl)
-    star = rng.integers(0, n_st, n_pl)
-    tg = np.geomspace(10.0, 1e6, 20)
-    counts, chdiff = _revisit_histograms(t_det, charge, period, star, tg, 0.17, n_vis, n_st)
-    idx = np.floor((np.arange(n_vis)[None, :] * 0.17 / period[:, None]) % 1.0 * m + 0.5)
-    idx = idx.astype(int) % m
-    td = np.take_along_axis(t_det, idx, axis=1)
-    ch = np.take_along_axis(charge, idx, axis=1)
-    b = np.searchsorted(tg, np.minimum.accumulate(td, axis=1), side="left")
-    prev = np.c_[np.full(n_pl, tg.size), b[:, :-1]]
-    ref_c = np.zeros_like(counts)
-    ref_d = np.zeros_like(chdiff)
-    for j in range(n_vis):
-        np.add.at(ref_c, (star, j, b[:, j]), 1.0)
-        np.add.at(ref_d, (star, j, b[:, j]), ch[:, j])
-        np.add.at(ref_d, (star, j, prev[:, j]), -ch[:, j])
-    np.testing.assert_array_equal(counts, ref_c)
-    np.testing.assert_allclose(chdiff, ref_d, rtol=1e-12, atol=1e-6)
-
-
-def test_dynamic_needs_the_orbit_phase_grid(setting):
+def test_dynamic_needs_planets_on_whole_orbits(setting):
     cat, cmap, prof = setting
     pop = draw_eec_population(cat, dataclasses.replace(P, n_planets_per_star=100))
-    with pytest.raises(InputError, match="phase grid"):
+    with pytest.raises(InputError, match="whole orbits"):
         dynamic_completeness_curves(planet_photometry(cat, cmap, P, population=pop), prof,
                                     0.5, P)
+    with pytest.raises(InputError, match="whole orbits"):
+        orbit_photometry(cat, cmap, P, population=pop)
+    with pytest.raises(InputError, match="n_epochs"):
+        draw_eec_population(cat, P, n_epochs=3, whole_orbits=True)
     with pytest.raises(InputError, match="survey_model"):
         planet_photometry(cat, cmap, dataclasses.replace(P, survey_model="any"),
                           population=pop)

@@ -200,3 +200,47 @@ def test_any_visit_completeness_is_at_least_single_visit_completeness():
     # the IWA/OWA hide a planet at some phases only: revisits help (Stark et al. 2015)
     assert np.all(c6.completeness[:, -1] > c1.completeness[:, -1] + 0.02)
     assert np.all(np.diff(c6.completeness, axis=1) >= 0)
+
+
+def test_the_ayo_conventions_change_the_terms_they_name():
+    """Closed forms of the named conventions (issue 26): the leakage-referenced floor is
+    f/5 of the stellar leakage counts; the projected-separation exozodi is the orbit one
+    times (a / r_proj)^2; the characterisable count rule never counts more."""
+    from yieldao.yields.photometry import count_rate_terms, detection_band
+    band = detection_band(P, 0.2)
+    kw = dict(star_flux=np.array([3e3]), flux_ratio=np.array([1e-10]),
+              raw_contrast=np.array([2e-10]), core_throughput=np.array([0.2]),
+              core_area_lod2=np.array([0.5]), sky_throughput=np.array([0.3]),
+              peak_per_lod2=0.15, collecting_area_m2=150.0, exozodi_factor=np.array([1.0]),
+              zodi_color=1.0, floor_fraction=0.5, band=band)
+    core = count_rate_terms(p=P, **kw)
+    leak = count_rate_terms(p=dataclasses.replace(P, noise_floor_reference="stellar-leakage"),
+                            **kw)
+    assert leak.noise_floor[0] == pytest.approx(0.5 / P.noise_floor_sigma * leak.leak[0],
+                                                rel=1e-14)
+    assert core.noise_floor[0] == pytest.approx(0.5 * 2e-10 / 5 * core.planet[0] / 1e-10,
+                                                rel=1e-14)
+    np.testing.assert_array_equal(core.leak, leak.leak)
+    cmap = example_contrast_map()
+    cat = small_catalog()
+    pop = draw_eec_population(cat, P, field_arcsec=field_of_view_arcsec(P))
+    orbit = planet_photometry(cat, cmap, P, population=pop)
+    proj = planet_photometry(cat, cmap, dataclasses.replace(P, exozodi_distance="projected"),
+                             population=pop)
+    no_ez = planet_photometry(cat, cmap, dataclasses.replace(P, exozodi_zodis=0.0),
+                              population=pop)
+    r_proj = pop.separation_arcsec * cat.distance_pc[pop.star_index]   # [AU]
+    ratio = (pop.semi_major_axis_au / r_proj) ** 2
+    ez_orbit = orbit.detection.b0 - no_ez.detection.b0
+    ez_proj = proj.detection.b0 - no_ez.detection.b0
+    assert ez_orbit.min() > 0
+    np.testing.assert_allclose(ez_proj / ez_orbit, ratio, rtol=1e-6)
+    assert np.all(ratio >= 1 - 1e-12) and ratio.max() > 2
+    prof = contrast_profiles(cmap, len(cat), 0.0, p=P)
+    det = completeness_curves(orbit, prof, 0.5, P).completeness
+    char = completeness_curves(orbit, prof, 0.5, dataclasses.replace(
+        P, count_rule="characterisable")).completeness
+    assert np.all(char <= det + 1e-15) and (char < det - 1e-3).any()
+    with pytest.raises(InputError, match="count_rule"):
+        completeness_curves(planet_photometry(cat, cmap, dataclasses.replace(
+            P, count_rule="all")), prof, 0.5, P)

@@ -15,7 +15,11 @@ from yieldao.yields.population import draw_eec_population
 from yieldao.yields.scenarios import (allocation_table, ngs_weights, prepare, run_scenarios,
                                       summary_table)
 
-P = YieldParams(n_planets_per_star=1000, mission_time_yr=0.25)
+# The single-visit survey model (the lower case, whose photometry these tests check
+# path by path); the default dynamic model is tested beside (test_dynamic_* below and
+# tests/test_yields_dynamic.py).
+P = YieldParams(n_planets_per_star=1000, mission_time_yr=0.25, survey_model="single-visit")
+PD = dataclasses.replace(P, survey_model="dynamic")
 MAGS = (-4.0, 0.0, 3.0, 6.0, 9.0)
 
 
@@ -232,3 +236,49 @@ def test_time_grid_refinement_reports_the_discretisation_error(setup):
     # than the LP restoration noise, and the refinement converges to < 1 %
     assert all(s[2] > -0.01 for s in steps[1:])
     assert abs(steps[-1][2]) < 0.01
+
+
+@pytest.fixture(scope="module")
+def dyn_setup(nearby):
+    return prepare(example_contrast_map(), catalog=nearby, no_ao_map=example_open_loop_map(),
+                   params=PD)
+
+
+def test_dynamic_pruning_of_whole_orbits_is_exact(dyn_setup):
+    from yieldao.yields.revisits import dynamic_completeness_curves, orbit_photometry
+    cm, cat = dyn_setup.contrast_map, dyn_setup.catalog
+    full = orbit_photometry(cat, cm, PD, population=draw_eec_population(
+        cat, PD, field_arcsec=(0.0, np.inf), n_epochs=1, whole_orbits=True))
+    assert len(full) == PD.n_planets_per_star * len(cat)
+    for mag, f in ((-4.0, 0.1), (6.0, 0.5)):
+        prof = contrast_profiles(cm, len(cat), mag, p=PD)
+        a = allocate(dynamic_completeness_curves(full, prof, f, PD), PD)
+        b = allocate(dynamic_completeness_curves(dyn_setup.photometry, prof, f, PD), PD)
+        assert a.yield_eecs == pytest.approx(b.yield_eecs, rel=1e-12)
+    assert dyn_setup.n_planets_pruned > 0
+
+
+def test_dynamic_ngs_with_all_stars_at_one_magnitude_equals_lgs(dyn_setup):
+    from yieldao.yields.scenarios import curves_for
+    n, cm = len(dyn_setup.catalog), dyn_setup.contrast_map
+    a = allocate(curves_for(dyn_setup, contrast_profiles(cm, n, 5.0, p=PD), 0.5), PD)
+    b = allocate(curves_for(dyn_setup, contrast_profiles(cm, n, np.full(n, 5.0), p=PD), 0.5),
+                 PD)
+    assert a.yield_eecs == pytest.approx(b.yield_eecs, rel=1e-12)
+
+
+def test_dynamic_scenarios_and_their_regression_values(dyn_setup, results):
+    res = run_scenarios(dyn_setup, scenarios=("stable", "lgs", "no-ao"), lgs_magnitudes=(-4.0,))
+    t = allocation_table(res, dyn_setup.catalog)
+    assert t["visits"].between(PD.min_visits, PD.max_visits).all()
+    assert set(t["delay_yr"].unique()) <= set(PD.revisit_delays_yr)
+    for f in (0.5, 0.1):
+        # revisits on the orbits detect more than the first visit alone, for the same time
+        assert _get(res, "stable", f).yield_eecs > 1.3 * _get(results, "stable", f).yield_eecs
+        assert _get(res, "lgs", f, -4.0).relative_yield > 0.95
+    # Pinned from this engine (issue 26, dynamic completeness: 24 phase samples, 6-8 visits,
+    # eight delays; seed 20220613, 1000 EECs/star, the 123 stars within 9 pc, 0.25 yr).
+    pinned = {("stable", 0.5): 15.1728, ("no-ao", 0.5): 4.14984,
+              ("stable", 0.1): 15.3578, ("no-ao", 0.1): 10.5646}
+    for (name, f), value in pinned.items():
+        assert _get(res, name, f).yield_eecs == pytest.approx(value, rel=1e-4)

@@ -31,9 +31,13 @@ def scalar(dtype):
     return numba.from_dtype(np.dtype(dtype))
 
 
-def compiled(fn=None, *, signature: tuple | None = None):
+def compiled(fn=None, *, signature: tuple | None = None, inline: bool = False):
     """Decorator: ``fn`` compiled by numba with the package's options (module notes;
     no bounds checks: the callers pass arrays of the documented shapes).
+
+    ``inline``: a helper of other kernels, inlined into them at numba's IR level (a call
+    that passes arrays otherwise costs reference counting on each, measured at ~3x the
+    arithmetic of the revisit kernel's per-phase helper).
 
     Compilation stays lazy (at the first call). ``signature``, the argument types of the
     kernel's one specialisation (:func:`array`, :func:`scalar`), lets
@@ -42,6 +46,8 @@ def compiled(fn=None, *, signature: tuple | None = None):
     """
     def build(f):
         opts = dict(nogil=True, error_model="numpy", boundscheck=False)
+        if inline:
+            opts["inline"] = "always"
         try:
             kernel = numba.njit(cache=True, **opts)(f)
         except RuntimeError:      # "cannot cache function ...: no locator available"

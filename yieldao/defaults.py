@@ -397,6 +397,20 @@ class YieldParams:
     sun_teff_k: float = 5778.0
     #: The noise-floor fractions are 5-sigma values ([P22] sec. 4.3): sigma = f C / 5.
     noise_floor_sigma: float = 5.0
+    #: AYO conventions as named choices (issue 26; their yield effects are rungs of
+    #: studies/yield_ladder.py). ``exozodi_distance``: the exozodi surface brightness at
+    #: the planet scales as r^-2 with r its "orbit" radius ([S14] eq. 8, as EXOSIMS's
+    #: Stark zodi model; default) or its "projected" separation (pyEDITH's convention).
+    #: ``noise_floor_reference``: the 1-sigma floor f C / 5 is a flux ratio measured
+    #: in the "planet-core" (f C / 5 x the planet's core counts per unit flux ratio;
+    #: default, the paper's "minimally detectable planet-to-star flux ratio") or a
+    #: fraction of the "stellar-leakage" counts in the aperture (f / 5 x CR_leak, as
+    #: EXOSIMS's ppFact). ``count_rule``: the yield counts EECs "detected" at S/N 7 (the
+    #: paper's definition, sec. 4.3; default) or only those also "characterisable" at
+    #: their detection epoch (950 nm spectrum within the IWA-OWA, the floor and 2 months).
+    exozodi_distance: str = "orbit"
+    noise_floor_reference: str = "planet-core"
+    count_rule: str = "detected"
     #: Dynamic contrast scales as (lambda_ref / lambda)^this at another wavelength (the
     #: phase of a fixed OPD goes as 1/lambda); the static part is kept in lambda/D.
     dynamic_contrast_lambda_power: float = 2.0
@@ -412,27 +426,34 @@ class YieldParams:
     max_time_per_star_s: float = float("inf")
     #: Exclude stars with a known companion closer than this [arcsec] ([S19], [L19]).
     exclude_binaries_within_arcsec: float = 10.0
-    #: Orbital phases (visits) at which each EEC may be detected: 1 = single-visit
-    #: completeness with six visits charged (default; [S14]'s single-visit completeness,
-    #: the lower case); 6 = revisit credit, any of the six visits at independent uniform
-    #: phases (the documented upper case of AYO's correlated-phase revisits [S15]; 6x the
-    #: photometry cost). See yieldao.yields.completeness.completeness_curves.
+    #: Survey model of the completeness (issue 26): "dynamic" (default) -- cumulative
+    #: completeness over revisits, each planet followed on its Keplerian orbit and
+    #: counted at its first detection, the number of visits, their delay and the
+    #: exposure per visit chosen per star by the optimiser (AYO with revisits, Stark et
+    #: al. 2015; the paper, sec. 4.3: AYO "optimizes the target selection, exposure time,
+    #: and cadence"; yieldao.yields.revisits) -- or "single-visit", the documented lower
+    #: case: ``min_visits`` visits charged, only the first can detect
+    #: (yieldao.yields.completeness.completeness_curves).
+    survey_model: str = "dynamic"
+    #: Single-visit model only: orbital phases at which each EEC may be detected, 1 =
+    #: the first visit only; ``min_visits`` = any of the visits at independent uniform
+    #: phases (an over-credit of revisits less than an orbit apart, kept for comparison).
     detection_epochs: int = 1
-    #: Survey model of the completeness (issue 26): "single-visit" (the curves of
-    #: ``detection_epochs`` above) or "dynamic" -- cumulative completeness over revisits
-    #: on each planet's Keplerian orbit, the number of visits, their delay and the
-    #: exposure per visit optimised per star (AYO with revisits, Stark et al. 2015;
-    #: yieldao.yields.completeness.dynamic_completeness_curves).
-    survey_model: str = "single-visit"
     #: Dynamic completeness: phases per orbit of the table each visit's phase is read
-    #: from (nearest sample), visits per star from ``min_visits`` to ``max_visits``, the
-    #: delays between visits to choose from [yr], and the calendar span all visits of a
-    #: star must fit in [yr] (LUVOIR's 5-year primary mission; the paper's 2 years are
-    #: observing time, overheads included).
+    #: from (nearest sample; 24 is within 0.2 % of 96 in stable yield), visits per star
+    #: from ``min_visits`` to ``max_visits`` (8: within 0.05 % of 15), the delays between
+    #: visits to choose from [yr] (eight: 0.7 % above five, 3.7 % above 0.2 yr alone), and
+    #: the calendar span all visits of a star must fit in [yr] (LUVOIR's 5-year primary
+    #: mission; the paper's 2 years are observing time, overheads included). Measured on
+    #: the example map, 1000 EECs per star (CHANGELOG, issue 26).
     orbit_phase_samples: int = 24
-    max_visits: int = 10
+    max_visits: int = 8
     revisit_delays_yr: tuple = (0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.6, 0.8)
     survey_span_yr: float = 5.0
+    #: Dynamic completeness: exposure of the revisits over the first visit's, the values
+    #: the optimiser may choose from (1,) = equal exposures (AYO optimises each visit's
+    #: exposure; the ladder's side rows measure what more ratios gain).
+    revisit_exposure_ratios: tuple = (1.0,)
     #: Seed of the Monte Carlo planet population.
     seed: int = 20220613
 

@@ -109,10 +109,17 @@ def test_relative_yields_of_the_reduced_main_job(reduced_demo):
     # through that design; the relative AO yields move by <= 0.04. Before
     # (2026-12-16): stable 24.5496 / 25.6208, no-AO 0.0431127 / 0.207519, LGS -4
     # 0.797765 / 0.915881, NGS-weighted (1/2) 0.0985910, NGS (1/10) 0.298820, C gain 16.2691.
-    expected = {"stable_yield_f0.5": 37.1488, "stable_yield_f0.1": 38.7608,
-                "noao_rel_f0.5": 0.0520071, "noao_rel_f0.1": 0.183691,
-                "lgs_m4_rel_f0.5": 0.763825, "lgs_m4_rel_f0.1": 0.903408,
-                "ngs_weighted_f0.5": 0.106470, "ngs_f0.1": 0.292295,
+    # Re-pinned 2026-12-18 (issue 26): the default survey model is now dynamic
+    # completeness (planets followed on their orbits over 6-8 visits at an optimised
+    # delay; was single-visit, six visits charged, only the first detecting), and the NGS
+    # weighting uses the LGS sweep's magnitudes (nearest of them; was the map's grid).
+    # The contrast gain is unchanged. Before (single-visit): stable 37.1488 / 38.7608,
+    # no-AO 0.0520071 / 0.183691, LGS -4 0.763825 / 0.903408, NGS-weighted (1/2) 0.106470,
+    # NGS (1/10) 0.292295.
+    expected = {"stable_yield_f0.5": 84.8072, "stable_yield_f0.1": 86.0672,
+                "noao_rel_f0.5": 0.0819270, "noao_rel_f0.1": 0.214911,
+                "lgs_m4_rel_f0.5": 0.750314, "lgs_m4_rel_f0.1": 0.886015,
+                "ngs_weighted_f0.5": 0.144276, "ngs_f0.1": 0.343257,
                 "C_contrast_gain_V0": 19.0692}
     flat = n.to_dict()
     for key, value in expected.items():

@@ -34,13 +34,14 @@ def run(args, config) -> int:
     r = run_demo(Path(args.out), config, s, progress=not args.no_progress)
     print(f"yieldao demo: done in {r.wall_time_s:.0f} s; report: {Path(args.out) / 'report.md'}")
     y = r.yields
+    print(f"  survey model: {y.survey_model} completeness (yields.survey_model)")
     for f in y.floors:
         print(f"  floor {f:g}: stable {y.stable_eecs[f]:.1f} EECs; relative: no AO "
               f"{y.no_ao_rel[f]:.3f}, LGS -4 {y.lgs_m4_rel[f]:.3f}, "
               f"NGS weighted {y.ngs_weighted_rel[f]:.3f}, NGS {y.ngs_rel[f]:.3f}")
-    if r.revisit is not None:
-        v = r.revisit
-        print(f"  revisit credit ({v.detection_epochs} visits): stable "
+    if r.single_visit is not None:
+        v = r.single_visit
+        print("  single-visit completeness (the lower case): stable "
               + ", ".join(f"{v.stable_eecs[f]:.1f}" for f in v.floors) + " EECs; LGS -4 "
               + ", ".join(f"{v.lgs_m4_rel[f]:.3f}" for f in v.floors))
     return 0

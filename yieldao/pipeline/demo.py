@@ -47,6 +47,8 @@ from ..wavefront.plots import plot_modes, plot_psds
 from ..wavefront.pupil import make_luvoir_a_pupil
 from ..yields import completeness as yields_completeness
 from ..yields import optimizer as yields_optimizer
+from ..yields import population as yields_population
+from ..yields import revisits as yields_revisits
 from ..yields.plots import plot_relative_yield, plot_targets
 from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary_table
 from .contrast_outputs import write_contrast_outputs
@@ -69,9 +71,11 @@ __all__ = ["DemoSettings", "run_demo", "wavefront_stage", "ao_stage", "contrast_
 
 @dataclass(frozen=True)
 class DemoSettings:
-    """Sizes of the demo run (defaults: reduced for a ~10 minute run on 2 cores)."""
+    """Sizes of the demo run (defaults: reduced for a run of ~2 minutes on 2 cores)."""
 
-    n_planets_per_star: int = 2000
+    #: EECs per star (1000: the dynamic completeness costs ~2 s per scenario at this
+    #: size; the full run and the package default use 10,000)
+    n_planets_per_star: int = 1000
     yield_magnitude_step: float = 1.0
     npix_sweep: tuple = (8, 16, 32, 64, 128)
     seed: int = 0
@@ -93,9 +97,13 @@ class DemoSettings:
     #: WFS models compared on the paper's AO claims (:func:`sensor_study`; issue 11):
     #: the package's default "zernike" and the paper's beta = 1 "ideal" sensor.
     sensor_study: tuple = ("zernike", "ideal")
-    #: The revisit case beside the single-visit default (issue 10): every one of the
-    #: ``YieldParams.min_visits`` visits credited (``detection_epochs`` = min_visits).
-    revisit: bool = True
+    #: The single-visit survey model beside the default dynamic one (issue 26): the lower
+    #: case, six visits charged and only the first can detect (stable, no AO, LGS -4, 0).
+    single_visit: bool = True
+    #: EECs per star of the conventions table (:data:`CONVENTION_STEPS`, each one change
+    #: from the defaults, stable and no-AO at both floors, beside the defaults at the
+    #: same size; 0: not run).
+    convention_planets_per_star: int = 300
 
     @classmethod
     def full(cls) -> "DemoSettings":
@@ -561,17 +569,45 @@ def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
     return summ, alloc
 
 
+#: The AYO conventions the report measures, each one change from the package defaults
+#: (issue 26): (name, {YieldParams field: value}). "LUVOIR DRM photometry" is the LUVOIR
+#: STDT exo-Earth characterisation DRM's optics throughput (510-590 nm) and QE x charge
+#: transfer with the LUVOIR-A area of the final report (studies/yield_ladder.py cites them).
+CONVENTION_STEPS = (
+    ("package defaults", {}),
+    ("exozodi at the projected separation", {"exozodi_distance": "projected"}),
+    ("noise floor on the stellar leakage", {"noise_floor_reference": "stellar-leakage"}),
+    ("count characterisable EECs only", {"count_rule": "characterisable"}),
+    ("LUVOIR DRM photometry (135 m^2, throughput 0.3248, QE 0.675)",
+     {"collecting_area_m2": 135.0, "optics_throughput": 0.3248, "quantum_efficiency": 0.675,
+      "allow_map_mismatch": True}),
+    ("single-visit completeness", {"survey_model": "single-visit"}),
+)
+
+
+class _Joined:
+    """The (summary, allocations) of several :func:`run_yields_cached` futures, one per
+    floor fraction, concatenated in their order (a future's ``result()``)."""
+
+    def __init__(self, futures):
+        self.futures = list(futures)
+
+    def result(self):
+        parts = [f.result() for f in self.futures]
+        return (pd.concat([p[0] for p in parts], ignore_index=True),
+                pd.concat([p[1] for p in parts], ignore_index=True))
+
+
 #: LGS magnitudes of the A/B/C yield comparison
 COMPARISON_MAGNITUDES = (-4.0, 0.0, 5.0, 10.0)
 
 
 def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None = None) -> dict:
     """Start the demo's yield optimisations (each a :func:`run_yields_cached`, submitted
-    to ``jobs``): "default" (C predictive, every scenario), "revisit" (issue 10: every one
-    of the ``YieldParams.min_visits`` visits credited, LGS V = -4 and 0 only, as the
-    photometry costs ``detection_epochs`` times more; the longest run, submitted first)
-    and one per series for the A/B/C comparison. Returns name -> future of (summary,
-    allocations)."""
+    to ``jobs``): "default" (C predictive, every scenario, the default survey model),
+    "single-visit" (the same map with single-visit completeness, the lower case: stable,
+    no AO, LGS V = -4 and 0) and one per series for the A/B/C comparison. Returns name ->
+    future of (summary, allocations)."""
     submit = (jobs or _Jobs(None, None)).submit
     params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star)
     floors = tuple(cfg.yields.noise_floor_fractions)
@@ -579,13 +615,22 @@ def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None 
     c_open = _paper(by, "C", "open")
     grid = _yield_grid(c_pred, s.yield_magnitude_step)
     runs = {}
-    if s.revisit:   # the longest run first, so that the pool does not end on it
-        rparams = dataclasses.replace(params, detection_epochs=params.min_visits)
-        rgrid = grid[np.isclose(grid[:, None], [-4.0, 0.0]).any(axis=1)]
-        runs["revisit"] = submit(run_yields_cached, c_pred, c_open, rparams, floors, rgrid,
-                                 ("stable", "lgs", "no-ao"), cache)
-    runs["default"] = submit(run_yields_cached, c_pred, c_open, params, floors, grid,
-                             ("stable", "lgs", "no-ao", "ngs-weighted", "ngs"), cache)
+    # one job per floor fraction (the longest runs, split so that the pool's workers
+    # share them; the pruning at each job's floor is exact, so the numbers are the same)
+    runs["default"] = _Joined([submit(run_yields_cached, c_pred, c_open, params, (f,), grid,
+                                      ("stable", "lgs", "no-ao", "ngs-weighted", "ngs"),
+                                      cache) for f in floors])
+    if s.single_visit and params.survey_model != "single-visit":
+        sparams = dataclasses.replace(params, survey_model="single-visit")
+        sgrid = grid[np.isclose(grid[:, None], [-4.0, 0.0]).any(axis=1)]
+        runs["single-visit"] = submit(run_yields_cached, c_pred, c_open, sparams, floors,
+                                      sgrid, ("stable", "lgs", "no-ao"), cache)
+    if s.convention_planets_per_star > 0:
+        cparams = dataclasses.replace(params, n_planets_per_star=s.convention_planets_per_star)
+        for name, change in CONVENTION_STEPS:
+            runs[f"convention: {name}"] = submit(
+                run_yields_cached, c_pred, c_open, dataclasses.replace(cparams, **change),
+                floors, np.zeros(0), ("stable", "no-ao"), cache)
     if s.compare_series_yields:
         for series in ("A", "B", "C"):
             if series == "C" and np.isclose(grid[:, None], COMPARISON_MAGNITUDES).any(0).all():
@@ -612,12 +657,12 @@ def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str,
     _csv(alloc, ydir / "allocations_C_predictive.csv")
     plot_relative_yield(summ, out / "fig11_relative_yield_vs_lgs_magnitude.png")
     plot_targets(alloc, ydir / "targets_distance_V.png")
-    summary = _yield_summary(summ, floors, params.detection_epochs)
-    revisit = None
-    if "revisit" in runs:
-        rsumm, _ = runs["revisit"].result()
-        _csv(rsumm, ydir / "summary_C_predictive_revisits.csv")
-        revisit = _yield_summary(rsumm, floors, params.min_visits)
+    summary = _yield_summary(summ, floors, params.survey_model)
+    single = None
+    if "single-visit" in runs:
+        ssumm, _ = runs["single-visit"].result()
+        _csv(ssumm, ydir / "summary_C_predictive_single_visit.csv")
+        single = _yield_summary(ssumm, floors, "single-visit")
     # NGS weighting table: baseline targets per magnitude and the LGS relative yield there
     stable_obs = alloc[(alloc.scenario == "stable")]
     rows = []
@@ -653,10 +698,32 @@ def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str,
                 comp.append(row)
         comparison = pd.DataFrame(comp)
         _csv(comparison, ydir / "comparison_ABC_yields.csv")
-    return summ, summary, revisit, comparison
+    conventions = _convention_table(runs, floors)
+    if conventions is not None:
+        _csv(conventions, ydir / "conventions_stable_noao.csv")
+    return summ, summary, single, comparison, conventions
 
 
-def _yield_summary(summ: pd.DataFrame, floors, epochs: int) -> YieldSummary:
+def _convention_table(runs: dict, floors) -> pd.DataFrame | None:
+    """Stable yield, its floor ratio and the no-AO relative yield of each
+    :data:`CONVENTION_STEPS` run (None when they were not run)."""
+    rows = []
+    for name, change in CONVENTION_STEPS:
+        fut = runs.get(f"convention: {name}")
+        if fut is None:
+            return None
+        sm, _ = fut.result()
+        row = {"convention": name, "change": ", ".join(
+            f"{k} = {v}" for k, v in change.items() if k != "allow_map_mismatch") or "-"}
+        for f in floors:
+            sel = sm[sm.floor_fraction == f]
+            row[f"stable_f{f:g}"] = float(sel[sel.scenario == "stable"].yield_eecs.iloc[0])
+            row[f"noao_rel_f{f:g}"] = float(sel[sel.scenario == "no-ao"].relative_yield.iloc[0])
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _yield_summary(summ: pd.DataFrame, floors, survey_model: str) -> YieldSummary:
     """The report's numbers of a yield summary table, per floor fraction."""
     values = {name: {} for name in YieldSummary.STEMS}
     for f in floors:
@@ -677,7 +744,7 @@ def _yield_summary(summ: pd.DataFrame, floors, epochs: int) -> YieldSummary:
     for name in ("ngs_weighted_rel", "ngs_rel", "ngs_paper_sample_rel"):  # may be left out
         if all(v is None for v in values[name].values()):
             values[name] = None
-    return YieldSummary(tuple(floors), int(epochs), **values)
+    return YieldSummary(tuple(floors), str(survey_model), **values)
 
 
 def _catalogue_table(alloc: pd.DataFrame) -> pd.DataFrame:
@@ -727,7 +794,8 @@ def _scenarios_cached(cfg: Config, s: DemoSettings, mags, cache: str) -> bool:
 # ----------------------------------------------------------------------------- main
 #: The compiled kernels the demo's processes call, in the order they first need them.
 DEMO_KERNELS = (wavefront_products.KERNELS + ao_optimize.KERNELS + ao_stability.KERNELS
-                + yields_completeness.KERNELS + yields_optimizer.KERNELS)
+                + yields_completeness.KERNELS + yields_optimizer.KERNELS
+                + yields_population.KERNELS + yields_revisits.KERNELS)
 
 
 def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSettings(),
@@ -791,7 +859,8 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         rates = rate_study(config, settings, products, mags, cache)
         sensors = sensor_study(config, settings, products, mags, cache)
         stages.done("ao")
-        _, yields, revisit, ycomp = yield_stage(out, config, settings, by, cache, runs)
+        _, yields, single, ycomp, yconv = yield_stage(out, config, settings, by, cache,
+                                                      runs)
         stages.done("yields")
         validation = check.result()
         stages.done("check")
@@ -800,10 +869,13 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         jobs.close(failed)
         stages.close()
         blas.restore_original_limits()
+    conv = None if yconv is None else {
+        r["convention"]: {k: float(v) for k, v in r.items() if k not in ("convention", "change")}
+        for r in yconv.to_dict("records")}
     results = DemoResults(wavefront, ao, tuple(map(float, mags)), rates, sensors, contrast,
-                          yields, revisit, validation, dataclasses.asdict(settings),
-                          time.perf_counter() - t_start, dict(stages.times))
+                          yields, single, validation, dataclasses.asdict(settings),
+                          time.perf_counter() - t_start, dict(stages.times), conv)
     with atomic_path(out / "results.json") as tmp:
         Path(tmp).write_text(json.dumps(results.to_dict(), indent=2, default=float))
-    write_report(out, results, table1, comparison, ycomp, config)
+    write_report(out, results, table1, comparison, ycomp, config, yconv)
     return results

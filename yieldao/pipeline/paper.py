@@ -25,6 +25,8 @@ PAPER = {
     "C_contrast_gain_V0": (15.0, "abstract: contrast improved by a factor 15 (C, V = 0)"),
     "stable_yield_f0.1": (34.1, "section 4.3: no aberration, best post-processing"),
     "stable_yield_f0.5": (30.1, "section 4.3: no aberration, worst case"),
+    "stable_floor_ratio": (34.1 / 30.1, "section 4.3: stable yields 34.1 (floor 1/10) over "
+                                        "30.1 (floor 1/2)"),
     "noao_rel_f0.1": (0.249, "section 4.3: 75.1 % loss without AO"),
     "noao_rel_f0.5": (0.053, "section 4.3: 94.7 % loss without AO"),
     "lgs_m4_rel": (0.924, "section 4.3: LGS at -4 recovers > 92.4 %"),
@@ -89,6 +91,7 @@ CLAIMS = (
     ("B_mode1_de2_10pm", "Table 1 B mode 1: |dE|^2 at 10 pm (dark-hole mean)", "rel", 0.25),
     ("B_mode3_de2_10pm", "Table 1 B mode 3: |dE|^2 at 10 pm (dark-hole mean)", "rel", 0.25),
     ("B_mode8_de2_10pm", "Table 1 B mode 8: |dE|^2 at 10 pm (dark-hole mean)", "rel", 0.25),
+    ("stable_floor_ratio", "4.3 stable yield, floor 1/10 over floor 1/2", "rel", 0.05),
 )
 
 

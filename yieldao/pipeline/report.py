@@ -76,7 +76,8 @@ def _apodizer_text(c) -> str:
     return text
 
 
-def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config) -> Path:
+def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config,
+                 yconv=None) -> Path:
     """Write ``out/report.md`` from the demo's results and tables."""
     s = res.settings
     w, ao, c, y = res.wavefront, res.ao, res.contrast, res.yields
@@ -169,6 +170,8 @@ def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config)
         "",
         "## Yield on series C with predictive control (Fig. 11)",
         "",
+        _survey_sentence(y, config),
+        "",
         "![fig11](fig11_relative_yield_vs_lgs_magnitude.png)",
         "",
         "| quantity | yieldao (floor 1/2) | yieldao (floor 1/10) | paper (1/2, 1/10) |",
@@ -178,14 +181,12 @@ def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config)
         "Tables: `yields/summary_C_predictive.csv`, `yields/allocations_C_predictive.csv`, "
         "`yields/ngs_weighting_table.csv`, `yields/catalogue_yield_table.csv`.",
     ]
-    if res.revisit is not None:
-        v = res.revisit
-        lines += ["", f"**Revisit credit** (issue 10): the same map with the EEC credited when "
-                  f"detected at any of {v.detection_epochs} visits at independent uniform "
-                  "orbital phases (`yields.detection_epochs`), the upper case of AYO's "
-                  "revisit completeness; the default above is single-visit completeness with "
-                  "six visits charged, the lower case (Stark et al. 2014). Table "
-                  "`yields/summary_C_predictive_revisits.csv`.", "",
+    if res.single_visit is not None:
+        v = res.single_visit
+        lines += ["", "**Single-visit completeness** (the lower case, `yields.survey_model = "
+                  "\"single-visit\"`): the same map, six visits charged per star and only "
+                  "the first can detect (Stark et al. 2014's single-visit completeness). "
+                  "Table `yields/summary_C_predictive_single_visit.csv`.", "",
                   "| quantity | yieldao (floor 1/2) | yieldao (floor 1/10) | paper (1/2, 1/10) |",
                   "|---|---|---|---|"] + _yield_rows(v)
     if ycomp is not None:
@@ -199,6 +200,7 @@ def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config)
             lines.append(f"| {r.series} | {r.floor_fraction:g} | {r.stable_eecs:.1f} | "
                          f"{r.no_ao_rel:.3f} | {r.ngs_rel:.3f} | "
                          + " | ".join(f"{r[c]:.3f}" for c in cols) + " |")
+    lines += _convention_lines(res, yconv)
     lines += claims_section(res, config)
     lines += ["", "## Why the numbers differ from the paper", "",
               "* The LM series are not public: the synthetic series reproduce Table 1's RMS and "
@@ -212,13 +214,83 @@ def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config)
               "see `yieldao.yields`), ExoCat-1 catalogue, reduced Monte-Carlo sizes. The "
               "photometry (band, collecting area, core and sky throughput, the unocculted "
               "coronagraphic peak that normalises the raw contrast) is the contrast map's "
-              "own; completeness is single-visit with six visits charged (the revisit "
-              "upper case is the second yield table)."]
+              "own; the survey model is stated above the yield table (the single-visit "
+              "lower case is the second yield table)."]
     path = out / "report.md"
     lines += validation_lines(out)
     with atomic_path(path) as tmp:
         Path(tmp).write_text("\n".join(lines) + "\n")
     return path
+
+
+def _convention_lines(res: DemoResults, yconv) -> list:
+    """The measured causes of the yield differences to the paper: each AYO convention
+    switched alone (:data:`yieldao.pipeline.demo.CONVENTION_STEPS`)."""
+    if yconv is None or yconv.empty:
+        return []
+    n = res.settings.get("convention_planets_per_star")
+    base = yconv.iloc[0]
+    lines = ["", "### Why the yields differ from the paper (measured)", "",
+             f"Each row switches one convention from the package defaults (stable telescope "
+             f"and no AO, series C; {n} EECs per star, the defaults re-run at that size for a "
+             f"like-for-like comparison; `yields/conventions_stable_noao.csv`; the cumulative "
+             f"ladder with the detector and overhead upper cases is "
+             f"`studies/yield_ladder.py`).", "",
+             "| convention | change | stable 1/2 | stable 1/10 | ratio 1/10 over 1/2 | "
+             "no AO 1/2 | no AO 1/10 |", "|---|---|---|---|---|---|---|"]
+    for _, r in yconv.iterrows():
+        lines.append(f"| {r.convention} | {r.change} | {r['stable_f0.5']:.1f} | "
+                     f"{r['stable_f0.1']:.1f} | {r['stable_f0.1'] / r['stable_f0.5']:.3f} | "
+                     f"{r['noao_rel_f0.5']:.3f} | {r['noao_rel_f0.1']:.3f} |")
+    p5, p1 = PAPER["stable_yield_f0.5"][0], PAPER["stable_yield_f0.1"][0]
+    lines.append(f"| paper | | {p5} | {p1} | {p1 / p5:.3f} | "
+                 f"{PAPER['noao_rel_f0.5'][0]} | {PAPER['noao_rel_f0.1'][0]} |")
+    rel = {r.convention: r for _, r in yconv.iterrows()}
+    single = rel.get("single-visit completeness")
+    char = rel.get("count characterisable EECs only")
+    text = []
+    if single is not None:
+        text.append(f"* **Survey model**: revisits on the orbits detect "
+                    f"{base['stable_f0.5'] / single['stable_f0.5']:.2f}x the single-visit "
+                    "count in the same two years (a planet inside the IWA or at an unfavourable "
+                    "phase at one visit is seen at a later one); "
+                    + (f"the paper's {p5} lies below both, so the survey model is not what "
+                       "makes ours higher." if single["stable_f0.5"] > p5 else
+                       f"the paper's {p5} lies between the two."))
+    if char is not None:
+        text.append(f"* **Floor sensitivity**: the paper's two floors differ by "
+                    f"{p1 / p5:.2f}x ('the yield is mainly limited by the attainable noise "
+                    f"floor'); ours by {base['stable_f0.1'] / base['stable_f0.5']:.2f}x. "
+                    f"Counting only characterisable EECs gives "
+                    f"{char['stable_f0.1'] / char['stable_f0.5']:.2f}x: the 950 nm spectrum "
+                    "(IWA 1.7x larger in arcsec, S/N 10 at R = 70) is where the floor binds.")
+    text.append("* **Coronagraph**: the default design (core throughput 0.229 at 10 lambda/D, "
+                "IWA 4.05 lambda/D; section 'Coronagraph') is not the paper's, whose "
+                "Table 2 geometry has no usable 20 % design here; a higher throughput raises "
+                "every stable yield.")
+    return lines + [""] + text
+
+
+def _survey_sentence(y: YieldSummary, config) -> str:
+    """Which completeness model and which conventions the yield table used."""
+    p = config.yields
+    if y.survey_model == "dynamic":
+        model = (f"**Survey model: dynamic completeness** (`yields.survey_model`): each "
+                 f"Monte Carlo EEC is followed on its Keplerian orbit and counts at its first "
+                 f"detection; per star the optimiser chooses {p.min_visits}-{p.max_visits} "
+                 f"visits, their delay ({', '.join(f'{d:g}' for d in p.revisit_delays_yr)} "
+                 f"yr, all within {p.survey_span_yr:g} yr) and the exposure per visit "
+                 "(Stark et al. 2015); characterisation is charged at the epoch of detection.")
+    else:
+        model = ("**Survey model: single-visit completeness** (`yields.survey_model`): "
+                 f"{p.min_visits} visits charged, only the first can detect.")
+    area = ("the map's collecting area" if p.collecting_area_m2 is None
+            else f"{p.collecting_area_m2:g} m^2")
+    return (model + f" Conventions (`yields.*`): exozodi at the {p.exozodi_distance} "
+            f"distance (`exozodi_distance`), the {p.noise_floor_sigma:g}-sigma floor f x raw "
+            f"contrast referenced to the {p.noise_floor_reference} "
+            f"(`noise_floor_reference`), counting {p.count_rule} EECs (`count_rule`); "
+            f"throughput {p.optics_throughput:g}, QE {p.quantum_efficiency:g}, {area}.")
 
 
 def _at(sigma_pm: dict, magnitudes=(-4.0, 0.0, 5.0)) -> str:

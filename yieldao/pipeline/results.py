@@ -143,11 +143,11 @@ class ContrastSummary:
 @dataclass(frozen=True)
 class YieldSummary:
     """Relative exoEarth-candidate yields of one contrast map (section 4.3, Fig. 11), each
-    keyed by the noise-floor fraction; ``detection_epochs`` is the completeness credit
-    (:class:`yieldao.defaults.YieldParams`)."""
+    keyed by the noise-floor fraction; ``survey_model`` is the completeness model
+    (``YieldParams.survey_model``: "dynamic" or "single-visit")."""
 
     floors: tuple
-    detection_epochs: int
+    survey_model: str
     stable_eecs: Mapping[float, float]
     no_ao_rel: Mapping[float, float]
     lgs_m4_rel: Mapping[float, float]
@@ -162,12 +162,23 @@ class YieldSummary:
              "lgs_0_rel": "lgs_0_rel", "ngs_weighted_rel": "ngs_weighted", "ngs_rel": "ngs",
              "ngs_paper_sample_rel": "ngs_paper_sample"}
 
+    @property
+    def floor_ratio(self) -> float | None:
+        """Stable yield at floor 1/10 over floor 1/2 (the paper: 34.1 / 30.1 = 1.13), the
+        survey's sensitivity to the noise floor; None without both floors."""
+        s = self.stable_eecs
+        if 0.1 in s and 0.5 in s and s[0.5] > 0:
+            return float(s[0.1] / s[0.5])
+        return None
+
     def to_dict(self, prefix: str = "") -> dict:
         out = {}
         for name, stem in self.STEMS.items():
             values = getattr(self, name)
             if values is not None:
                 out.update({f"{prefix}{stem}_f{f:g}": v for f, v in values.items()})
+        if self.floor_ratio is not None:
+            out[f"{prefix}stable_floor_ratio"] = self.floor_ratio
         return out
 
 
@@ -202,9 +213,10 @@ class ValidationSummary:
 class DemoResults:
     """Everything ``yieldao demo`` measured, by stage.
 
-    ``yields`` is series C with predictive control (the paper's Fig. 11); ``revisit`` the
-    same with revisit credit over the six visits (issue 10's upper case; ``None`` when
-    :attr:`yieldao.pipeline.demo.DemoSettings.revisit` is False).
+    ``yields`` is series C with predictive control (the paper's Fig. 11), with the default
+    survey model (dynamic completeness); ``single_visit`` the same map with single-visit
+    completeness, the lower case (``None`` when
+    :attr:`yieldao.pipeline.demo.DemoSettings.single_visit` is False).
     """
 
     wavefront: WavefrontSummary
@@ -214,7 +226,7 @@ class DemoResults:
     sensors: Mapping[str, SensorComparison]
     contrast: ContrastSummary
     yields: YieldSummary
-    revisit: YieldSummary | None
+    single_visit: YieldSummary | None
     validation: ValidationSummary | None
     settings: Mapping                       # DemoSettings as a dict
     wall_time_s: float
@@ -222,6 +234,9 @@ class DemoResults:
     #: demo's process sees it (the validation "check" runs beside every other stage, so
     #: its entry is only the wait for it at the end)
     stage_times_s: Mapping[str, float]
+    #: The AYO conventions measured one at a time (:data:`yieldao.pipeline.demo.
+    #: CONVENTION_STEPS`): name -> {"stable_f0.5", "noao_rel_f0.5", ...}; None: not run.
+    conventions: Mapping[str, Mapping[str, float]] | None = None
 
     def to_dict(self) -> dict:
         """The flat JSON record of ``results.json`` (keys of :data:`~.paper.PAPER`)."""
@@ -229,14 +244,16 @@ class DemoResults:
         for part in (self.wavefront, self.ao, self.contrast, self.yields, self.validation):
             if part is not None:
                 out.update(part.to_dict())
-        if self.revisit is not None:
-            out.update(self.revisit.to_dict(prefix="revisit_"))
+        if self.single_visit is not None:
+            out.update(self.single_visit.to_dict(prefix="single_visit_"))
         out["rate_study_mags"] = list(self.rate_study_mags)
         out["rate_study"] = {name: {"crossover_V": r.crossover_V,
                                     "sigma_slow_pm": list(r.sigma_slow_pm),
                                     "sigma_fast_pm": list(r.sigma_fast_pm)}
                              for name, r in self.rate_study.items()}
         out["sensors"] = {k: asdict(v) for k, v in self.sensors.items()}
+        if self.conventions is not None:
+            out["conventions"] = {k: dict(v) for k, v in self.conventions.items()}
         out.update(wall_time_s=self.wall_time_s, stage_times_s=dict(self.stage_times_s),
                    settings=dict(self.settings))
         return out

@@ -1,9 +1,11 @@
 """Detection completeness vs exposure time, and each star's yield-vs-time curve.
 
-Completeness (Brown 2005; AYO, Stark et al. 2014 sec. 3, Stark et al. 2015) is the
-fraction of a star's Monte Carlo EECs that a single visit of exposure t would detect at
-S/N 7: inside the detection IWA-OWA and with an exposure time (see
-:func:`yieldao.yields.photometry.exposure_time_s`) <= t. It rises monotonically with t
+Single-visit completeness (Brown 2005; AYO, Stark et al. 2014 sec. 3) is the fraction
+of a star's Monte Carlo EECs that a single visit of exposure t would detect at S/N 7:
+inside the detection IWA-OWA and with an exposure time (see
+:func:`yieldao.yields.photometry.exposure_time_s`) <= t. (The default survey model
+follows the planets over revisits instead, with the same photometry:
+:mod:`yieldao.yields.revisits`.) It rises monotonically with t
 and saturates, as t -> inf, at the *geometric* completeness: the fraction in the field of
 view and above the noise floor.
 
@@ -28,9 +30,8 @@ from .photometry import (Band, characterisation_band, count_rate_terms, detectio
 from .population import EECPopulation, draw_eec_population
 
 __all__ = ["PlanetPhotometry", "ContrastProfiles", "CompletenessCurves", "planet_photometry",
-           "contrast_profiles", "completeness_curves", "dynamic_completeness_curves",
-           "revisit_delays_yr", "time_grid_s", "field_of_view_arcsec", "MapPhotometry",
-           "map_photometry"]
+           "contrast_profiles", "completeness_curves", "time_grid_s", "field_of_view_arcsec",
+           "MapPhotometry", "map_photometry"]
 
 
 def time_grid_s(p: YieldParams) -> np.ndarray:
@@ -83,10 +84,6 @@ class PlanetPhotometry:
     n_epochs: int = 1
     #: Band, collecting area and contrast normalisation used (from the map).
     map_photometry: "MapPhotometry | None" = None
-    #: The epochs sample each planet's orbit at equally spaced phases (dynamic
-    #: completeness), and the planets' periods [yr], one per planet (entries[::n_epochs]).
-    orbit_phase_grid: bool = False
-    period_yr: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -135,13 +132,15 @@ class CompletenessCurves:
     floor_fraction: float
     label: str = ""
     metadata: dict = field(default_factory=dict)
-    #: Dynamic completeness (:func:`dynamic_completeness_curves`): each star's options
+    #: Dynamic completeness (:func:`yieldao.yields.revisits.dynamic_completeness_curves`): each star's options
     #: (number of visits, delay between them, exposure per visit) along the second axis,
     #: sorted by cost; None for the single-visit curves, whose options are ``time_grid_s``
     #: with ``n_visits`` visits.
     option_exposure_s: np.ndarray | None = None
     option_visits: np.ndarray | None = None
     option_delay_yr: np.ndarray | None = None
+    #: Dynamic completeness: exposure of each later visit over the first's (1: equal).
+    option_revisit_ratio: np.ndarray | None = None
 
     @property
     def n_stars(self) -> int:
@@ -266,7 +265,11 @@ def _band_terms(band: Band, catalog: StarCatalog, pop: EECPopulation, cmap: Cont
         return (1 - w) * arr[i0] + w * arr[i1]
 
     star_flux = star_photon_flux(catalog.v_mag, catalog.teff_k, band.wavelength_m, p)[s]
-    ez = exozodi_factor(catalog.abs_v_mag, pop.semi_major_axis_au,
+    # the exozodi at the orbit radius or at the projected separation (1 arcsec at d pc =
+    # d AU), ``exozodi_distance``
+    r_au = (pop.semi_major_axis_au if p.exozodi_distance == "orbit"
+            else pop.separation_arcsec * catalog.distance_pc[s])
+    ez = exozodi_factor(catalog.abs_v_mag, r_au,
                         photon_color_factor(band.wavelength_m, catalog.teff_k), p, star_index=s)
     zodi_color = float(photon_color_factor(band.wavelength_m, p.sun_teff_k))
     # The rates are linear in C: background = b0 + C x leak, with b0 the background at
@@ -319,10 +322,7 @@ def planet_photometry(catalog: StarCatalog, cmap: ContrastMap, p: YieldParams = 
                             star_index=population.star_index, detection=detection,
                             characterisation=char, separation_lod=cmap.separation_lod,
                             map_wavelength_m=cmap.wavelength_m,
-                            n_epochs=population.n_epochs, map_photometry=mp,
-                            orbit_phase_grid=population.orbit_phase_grid,
-                            period_yr=None if population.period_yr is None
-                            else population.period_yr[::population.n_epochs])
+                            n_epochs=population.n_epochs, map_photometry=mp)
 
 
 def contrast_profiles(cmap: ContrastMap, n_stars: int, magnitude=None, *,
@@ -410,64 +410,8 @@ def _times_kernel(i0, w, prof, logc, cr_p, b0, leak, nf, usable, floor_fraction,
                                    snr)
 
 
-def _revisit_histograms(t_det, charge, period_yr, star, tg, delay_yr: float, n_visits: int,
-                        n_stars: int):
-    """Per star, visit and exposure bin, for visits every ``delay_yr`` on each planet's
-    orbit (:func:`dynamic_completeness_curves`):
-
-    * ``counts[s, j, b]``: planets of star s whose best detection time over visits 0..j
-      (the running minimum) falls in time-grid bin b (detected at grid point t_k for k >=
-      b; bin K: not within the grid);
-    * ``chdiff[s, j, b]``: +charge of visit j at the bin of its running minimum, -charge at
-      the previous visit's (visit j is the first detection for exposures in between).
-
-    Visit j reads the phase sample nearest to theta_0 + 2 pi j delay / P of the planet's
-    ``n_phase`` samples (``floor(x + 1/2)``). One compiled pass over the planets
-    (:func:`_revisit_kernel`); the tests check it against a numpy transcription.
-    """
-    k = tg.size
-    counts = np.zeros((n_stars, n_visits, k + 1))
-    chdiff = np.zeros((n_stars, n_visits, k + 1))
-    _revisit_kernel(t_det, charge, np.ascontiguousarray(period_yr, dtype=float), star,
-                    np.ascontiguousarray(tg, dtype=float), float(delay_yr), counts, chdiff)
-    return counts, chdiff
-
-
-@compiled(signature=(array(np.float64, 2), array(np.float64, 2), array(np.float64, 1),
-                     array(np.int64, 1), array(np.float64, 1), scalar(np.float64),
-                     array(np.float64, 3), array(np.float64, 3)))
-def _revisit_kernel(t_det, charge, period, star, tg, delay, counts, chdiff):
-    """The histograms of :func:`_revisit_histograms`, accumulated planet by planet."""
-    n_phase = t_det.shape[1]
-    n_visits = counts.shape[1]
-    k = tg.size
-    for i in range(t_det.shape[0]):
-        s = star[i]
-        run = np.inf
-        prev = k
-        for j in range(n_visits):
-            x = (j * delay / period[i]) % 1.0 * n_phase
-            m = int(np.floor(x + 0.5)) % n_phase
-            td = t_det[i, m]
-            if td < run:
-                run = td
-            # bin of the running minimum: first grid point >= run (searchsorted "left")
-            lo, hi = 0, k
-            while lo < hi:
-                mid = (lo + hi) // 2
-                if tg[mid] < run:
-                    lo = mid + 1
-                else:
-                    hi = mid
-            counts[s, j, lo] += 1.0
-            ch = charge[i, m]
-            chdiff[s, j, lo] += ch
-            chdiff[s, j, prev] -= ch
-            prev = lo
-
-
 #: Compiled kernels of this module (for :func:`yieldao._jit.precompile`).
-KERNELS = (_times_kernel, _revisit_kernel)
+KERNELS = (_times_kernel,)
 
 
 def planet_times_s(phot: PlanetPhotometry, contrast: ContrastProfiles, floor_fraction: float,
@@ -511,44 +455,48 @@ def completeness_curves(phot: PlanetPhotometry, contrast: ContrastProfiles,
     characterised (inside the 950 nm IWA-OWA, above the floor, t_char <= 2 months) is
     charged m t_char + t_fixed, weighted by eta_earth.
 
-    How completeness is credited over the six visits (``detection_epochs``):
+    This is the **single-visit** survey model (``survey_model = "single-visit"``), the
+    documented lower case; the default, dynamic completeness over revisits on each
+    planet's orbit with an optimised cadence (AYO since Stark et al. 2015; the paper sec.
+    4.3: AYO "optimizes the target selection, exposure time, and cadence"), is
+    :func:`yieldao.yields.revisits.dynamic_completeness_curves`. How completeness is
+    credited over the six visits (``detection_epochs``):
 
-    * ``1`` (default): **single-visit completeness, six visits charged**. The planet
-      counts if the first visit detects it; the five revisits serve orbit determination
-      ([P22] sec. 4.3: "observed a minimum of six times for planet detection and orbit
-      determination") and earn no extra detections. This is the completeness AYO was
-      built on (Stark et al. 2014, abstract: "we estimate exoEarth candidate yield using
-      single visit completeness") and the lower case.
-    * ``min_visits`` (= 6): **revisit credit with independent phases**, the documented
-      upper case: a planet counts if *any* of the six visits detects it, each visit at an
-      independent uniform orbital phase. AYO since Stark et al. 2015 (abstract: it
-      "simultaneously optimizes ... the number of visits to each target, the delay time
-      between visits, and the exposure time of every observation"; the paper sec. 4.3:
-      AYO "optimizes the target selection, exposure time, and cadence") credits revisits
-      with *correlated* phases at optimised delays, which lies between the two cases;
-      independent phases over-credit revisits separated by less than an orbit.
+    * ``1`` (default): **six visits charged, only the first can detect**. The five
+      revisits serve orbit determination ([P22] sec. 4.3: "observed a minimum of six
+      times for planet detection and orbit determination") and earn no extra
+      detections: the completeness AYO was built on (Stark et al. 2014, abstract: "we
+      estimate exoEarth candidate yield using single visit completeness").
+    * ``min_visits`` (= 6): a planet counts if *any* of the six visits detects it, each
+      at an independent uniform orbital phase. This is *not* an upper case of correlated
+      revisits: on the orbits, visits at an optimised delay detect more (a planet hidden
+      inside the IWA or too faint at one phase is seen at a well-chosen later one),
+      measured in ``studies/yield_ladder.py`` (rows beside the ladder).
 
-    Both are reported by ``studies/yield_ladder.py`` (step "revisits").
+    The ``count_rule`` "characterisable" counts an epoch only if its 950 nm spectrum is
+    possible (in the characterisation IWA-OWA, above the floor, within 2 months).
     """
     tg = time_grid_s(p)
     k = tg.size
     t_det, t_char = planet_times_s(phot, contrast, floor_fraction, tg[-1])
     n, npl, ne = phot.n_stars, phot.n_per_star, phot.n_epochs
     star = phot.star_index[::ne]
+    charge = np.where(np.isfinite(t_char) & (t_char <= p.max_single_observation_s),
+                      p.overhead_multiplier * t_char + p.overhead_fixed_s, 0.0)
+    if p.count_rule == "characterisable":   # an epoch counts only if it can be followed up
+        t_det = np.where(charge > 0, t_det, np.inf)
     if ne > 1:  # detected at the best epoch (any visit); characterised at that epoch
         t_det = t_det.reshape(-1, ne)
         best = np.argmin(t_det, axis=1)
         rows = np.arange(best.size)
         t_det = t_det[rows, best]
-        t_char = t_char.reshape(-1, ne)[rows, best]
+        charge = charge.reshape(-1, ne)[rows, best]
     finite = np.isfinite(t_det)
     geometric = np.bincount(star[finite], minlength=n) / npl
     b = np.searchsorted(tg, t_det, side="left")  # detected at grid k  <=>  k >= b
     key = star * (k + 1) + b
     counts = np.bincount(key, minlength=n * (k + 1)).reshape(n, k + 1)
     compl = np.cumsum(counts, axis=1)[:, :k] / npl
-    charge = np.where(np.isfinite(t_char) & (t_char <= p.max_single_observation_s),
-                      p.overhead_multiplier * t_char + p.overhead_fixed_s, 0.0)
     csum = np.bincount(key, weights=charge, minlength=n * (k + 1)).reshape(n, k + 1)
     char = p.eta_earth * np.cumsum(csum, axis=1)[:, :k] / npl
     visits = p.min_visits * (p.overhead_multiplier * tg + p.overhead_fixed_s)
@@ -559,109 +507,3 @@ def completeness_curves(phot: PlanetPhotometry, contrast: ContrastProfiles,
                               n_visits=int(p.min_visits), eta_earth=float(p.eta_earth),
                               floor_fraction=float(floor_fraction),
                               label=label or contrast.label)
-
-
-def revisit_delays_yr(p: YieldParams) -> np.ndarray:
-    """The delays between visits the dynamic completeness chooses from [yr]: those of
-    ``p.revisit_delays_yr`` that fit ``min_visits`` visits in ``survey_span_yr``."""
-    d = np.asarray(p.revisit_delays_yr, dtype=float)
-    return d[(p.min_visits - 1) * d <= p.survey_span_yr]
-
-
-def dynamic_completeness_curves(phot: PlanetPhotometry, contrast: ContrastProfiles,
-                                floor_fraction: float, p: YieldParams = YieldParams(),
-                                label: str = "") -> CompletenessCurves:
-    """Cumulative ("dynamic") completeness over revisits, AYO-style (Stark et al. 2015).
-
-    Each Monte Carlo planet moves on its circular orbit between visits; it counts at its
-    first detection. For every star the curves hold one option per (number of visits n,
-    exposure per visit t): n from ``min_visits`` (the paper's six) to ``max_visits``, t on
-    :func:`time_grid_s`, each with the delay between visits (from
-    :func:`revisit_delays_yr`) that detects the most planets. Costs: n (m t + t_fixed)
-    plus the characterisation of every detected, characterisable EEC, charged at the epoch
-    of its first detection (m t_char + t_fixed, times eta_earth). The options are sorted by
-    cost, the order :func:`yieldao.yields.optimizer.allocate` expects.
-
-    Parameters
-    ----------
-    phot : PlanetPhotometry
-        Of a population drawn with ``orbit_phase_grid=True``: ``n_epochs`` equally spaced
-        phases of each orbit (``YieldParams.orbit_phase_samples``).
-    contrast : ContrastProfiles
-    floor_fraction : float
-    p : YieldParams
-
-    Notes
-    -----
-    Where the model approximates AYO:
-
-    * visit phases: visit k of a planet of period P is at phase theta_0 + 2 pi k delay / P,
-      read from the orbit's phase table at the nearest of its ``n_epochs`` samples (24 by
-      default: +-7.5 deg). Measured on the example map, 500 EECs per star, the same
-      planets: 12 / 24 / 48 samples give 73.05 / 73.51 / 73.57 EECs at floor 1/2 and
-      84.07 / 84.61 / 84.74 at 1/10 -- 24 is within 0.2 % of 48;
-    * every visit of a star has the same exposure (AYO optimises each one), the delays are
-      equal, and the delay is chosen per (visits, exposure) option from a fixed list;
-    * the calendar only enters through ``survey_span_yr`` (all visits of a star within it);
-      no scheduling conflicts (solar exclusion, slews between targets) are modelled.
-    """
-    if not phot.orbit_phase_grid or phot.period_yr is None:
-        raise InputError("dynamic completeness needs a population drawn on each orbit's "
-                         "phase grid (prepare(..., survey_model='dynamic'))")
-    if p.max_visits < p.min_visits:
-        raise InputError(f"yields.max_visits = {p.max_visits} must be >= min_visits = "
-                         f"{p.min_visits}")
-    delays = revisit_delays_yr(p)
-    if delays.size == 0:
-        raise InputError(f"no delay of yields.revisit_delays_yr = {p.revisit_delays_yr} fits "
-                         f"{p.min_visits} visits in survey_span_yr = {p.survey_span_yr}")
-    tg = time_grid_s(p)
-    k = tg.size
-    t_det, t_char = planet_times_s(phot, contrast, floor_fraction, tg[-1])
-    m_ph = phot.n_epochs
-    t_det = np.ascontiguousarray(t_det.reshape(-1, m_ph))
-    charge = np.where(np.isfinite(t_char) & (t_char <= p.max_single_observation_s),
-                      p.overhead_multiplier * t_char + p.overhead_fixed_s, 0.0)
-    charge = np.ascontiguousarray(charge.reshape(-1, m_ph))
-    n, npl = phot.n_stars, phot.n_per_star
-    star = np.ascontiguousarray(phot.star_index[::m_ph], dtype=np.int64)
-    nv = np.arange(p.min_visits, p.max_visits + 1)
-    best_c = np.zeros((n, nv.size, k))                 # completeness of the best delay
-    best_ch = np.zeros((n, nv.size, k))                # its characterisation time
-    best_d = np.full((n, nv.size, k), np.nan)
-    for d in delays:
-        counts, chdiff = _revisit_histograms(t_det, charge, phot.period_yr, star, tg,
-                                             float(d), p.max_visits, n)
-        # option of n visits: completeness from the bins of the n-th running minimum,
-        # characterisation time from the first-detection intervals of visits 0..n-1
-        compl_all = np.cumsum(counts, axis=2)[:, :, :k] / npl
-        char_all = p.eta_earth * np.cumsum(np.cumsum(chdiff, axis=1), axis=2)[:, :, :k] / npl
-        for i, n_visits in enumerate(nv):
-            if (n_visits - 1) * d > p.survey_span_yr:
-                continue
-            compl, char = compl_all[:, n_visits - 1], char_all[:, n_visits - 1]
-            better = compl > best_c[:, i]
-            best_c[:, i] = np.where(better, compl, best_c[:, i])
-            best_ch[:, i] = np.where(better, char, best_ch[:, i])
-            best_d[:, i] = np.where(better, d, best_d[:, i])
-    # options where no delay detects anything keep the shortest delay (same cost)
-    best_d = np.where(np.isnan(best_d), delays.min(), best_d)
-    exposure = np.broadcast_to(tg, best_c.shape)
-    visits = np.broadcast_to(nv[None, :, None], best_c.shape)
-    cost = visits * (p.overhead_multiplier * exposure + p.overhead_fixed_s) + best_ch
-    order = np.argsort(cost.reshape(n, -1), axis=1, kind="stable")
-
-    def flat(a):
-        return np.take_along_axis(np.asarray(a, dtype=float).reshape(n, -1), order, axis=1)
-
-    compl = flat(best_c)
-    return CompletenessCurves(time_grid_s=tg, completeness=compl,
-                              geometric_completeness=compl.max(axis=1),
-                              char_time_s=flat(best_ch), cost_s=flat(cost),
-                              expected_eecs=p.eta_earth * compl, n_visits=int(p.min_visits),
-                              eta_earth=float(p.eta_earth),
-                              floor_fraction=float(floor_fraction),
-                              label=label or contrast.label,
-                              option_exposure_s=flat(exposure),
-                              option_visits=flat(visits).astype(np.int64),
-                              option_delay_yr=flat(best_d))

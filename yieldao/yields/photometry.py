@@ -33,8 +33,12 @@ from ..errors import InputError, check_choice, check_positive
 
 #: Completeness models (``YieldParams.survey_model``).
 SURVEY_MODELS = ("single-visit", "dynamic")
+#: AYO conventions (``YieldParams``: see its comments): allowed values, default first.
+EXOZODI_DISTANCES = ("orbit", "projected")
+NOISE_FLOOR_REFERENCES = ("planet-core", "stellar-leakage")
+COUNT_RULES = ("detected", "characterisable")
 
-__all__ = ["SURVEY_MODELS", "Band", "detection_band", "characterisation_band", "exposure_time_s",
+__all__ = ["SURVEY_MODELS", "EXOZODI_DISTANCES", "NOISE_FLOOR_REFERENCES", "COUNT_RULES", "Band", "detection_band", "characterisation_band", "exposure_time_s",
            "photon_color_factor", "star_photon_flux", "count_rates", "count_rate_terms",
            "CountRateTerms", "exozodi_factor", "validate_params"]
 
@@ -145,7 +149,7 @@ def exposure_time_s(cr_planet, cr_background, cr_floor, snr) -> np.ndarray:
     return out
 
 
-@compiled
+@compiled(inline=True)
 def exposure_time_one(cp, cb, cf, snr):
     """:func:`exposure_time_s` of one planet (compiled; the formula's one home, also
     called by the completeness kernel)."""
@@ -202,7 +206,8 @@ def count_rates(*, star_flux, flux_ratio, raw_contrast, core_throughput, core_ar
         CR_zodi = B_zodi F0 K T_sky Omega''   (Omega'' the aperture in arcsec^2)
         CR_ez   = B_ez   F0 K T_sky Omega''
         CR_det  = Omega n_pix (dark + (CIC + RN^2) / t_frame)
-        CR_nf   = (f C / 5) F_* K T_core
+        CR_nf   = (f C / 5) F_* K T_core     (``noise_floor_reference`` "planet-core")
+                = (f / 5) CR_leak             ("stellar-leakage")
 
     A uniform sky of surface brightness B gives B A T_sky per unit solid angle at the
     image (each point of the image collects the light of the sources around it), so its
@@ -257,8 +262,11 @@ def count_rate_terms(*, star_flux, flux_ratio, raw_contrast, core_throughput, co
     cr_det = core_area_lod2 * band.pixels_per_lod2 * (
         p.dark_current_e_pix_s + (p.cic_e_pix_frame + p.read_noise_e_pix ** 2)
         / p.frame_time_s)
+    # the floor as a flux ratio in the planet's core, or as a fraction of the leakage
+    floor_aperture = (core_throughput if p.noise_floor_reference == "planet-core"
+                      else peak_per_lod2 * core_area_lod2)
     cr_nf = star_flux * (floor_fraction * raw_contrast / p.noise_floor_sigma) \
-        * core_throughput * common
+        * floor_aperture * common
     return CountRateTerms(cr_p, cr_leak, cr_zodi, cr_ez, cr_det, cr_nf)
 
 
@@ -310,6 +318,10 @@ def validate_params(p: YieldParams) -> None:
     if p.time_grid_points < 4:
         raise InputError(f"yields.time_grid_points = {p.time_grid_points} must be >= 4")
     check_choice("yields.survey_model", p.survey_model, SURVEY_MODELS)
+    check_choice("yields.exozodi_distance", p.exozodi_distance, EXOZODI_DISTANCES)
+    check_choice("yields.noise_floor_reference", p.noise_floor_reference,
+                 NOISE_FLOOR_REFERENCES)
+    check_choice("yields.count_rule", p.count_rule, COUNT_RULES)
     if p.survey_model == "dynamic":
         if not 4 <= p.orbit_phase_samples <= 720:
             raise InputError(f"yields.orbit_phase_samples = {p.orbit_phase_samples} must be "
@@ -321,6 +333,10 @@ def validate_params(p: YieldParams) -> None:
         if d.ndim != 1 or d.size == 0 or not np.all(np.isfinite(d) & (d > 0)):
             raise InputError(f"yields.revisit_delays_yr = {p.revisit_delays_yr!r} must be a "
                              "non-empty list of delays > 0 [yr]")
+        q = np.asarray(p.revisit_exposure_ratios, dtype=float)
+        if q.ndim != 1 or q.size == 0 or not np.all(np.isfinite(q) & (q > 0)):
+            raise InputError(f"yields.revisit_exposure_ratios = {p.revisit_exposure_ratios!r} "
+                             "must be a non-empty list of ratios > 0")
         if not p.survey_span_yr > 0:
             raise InputError(f"yields.survey_span_yr = {p.survey_span_yr!r} must be > 0")
     if p.time_grid_min_s >= p.max_single_observation_s:

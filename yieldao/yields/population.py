@@ -17,11 +17,66 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from .._jit import array, compiled
 from ..defaults import ARCSEC_PER_RAD, AU_M, EARTH_RADIUS_M, PARSEC_M, YieldParams
 from ..errors import InputError, check_integer
 from .catalog import StarCatalog
 
-__all__ = ["EECPopulation", "draw_eec_population", "lambert_phase", "planet_flux_ratio"]
+__all__ = ["EECPopulation", "draw_eec_population", "lambert_phase", "planet_flux_ratio",
+           "orbit_geometry"]
+
+
+@compiled
+def lambert_one(beta):
+    """:func:`lambert_phase` of one phase angle (compiled; the formula's one home)."""
+    return (np.sin(beta) + (np.pi - beta) * np.cos(beta)) / np.pi
+
+
+@compiled(inline=True)
+def lambert_of_cos_one(cos_beta):
+    """:func:`lambert_one` from cos beta (sin beta = sqrt(1 - cos^2 beta), beta in [0, pi]):
+    one inverse function instead of three (the revisit kernel's form; the tests check it
+    against :func:`lambert_phase`)."""
+    return (np.sqrt(max(0.0, 1.0 - cos_beta * cos_beta))
+            + (np.pi - np.arccos(min(1.0, max(-1.0, cos_beta)))) * cos_beta) / np.pi
+
+
+@compiled(inline=True)
+def orbit_projection_one(cos_theta, sin_theta, cos_i):
+    """Projected separation over orbit radius and cos of the phase angle of a planet at
+    orbital phase theta (given by its cosine and sine) on a circular orbit of inclination
+    cos i (the formulas' one home).
+
+    The orbit is inclined by i about the sky's x axis and the observer looks along -z:
+    the planet is at (cos theta, sin theta cos i, sin theta sin i) orbit radii, so its
+    projected separation is sqrt(cos^2 theta + sin^2 theta cos^2 i) and cos beta =
+    sin theta sin i (full phase behind the star)."""
+    c, s = cos_theta, sin_theta
+    return np.sqrt(c * c + s * s * cos_i * cos_i), s * np.sqrt(1.0 - cos_i * cos_i)
+
+
+@compiled
+def orbit_geometry_one(theta, cos_i):
+    """Projected separation over orbit radius and phase angle [rad] at orbital phase
+    ``theta`` (:func:`orbit_projection_one`)."""
+    proj, cb = orbit_projection_one(np.cos(theta), np.sin(theta), cos_i)
+    return proj, np.arccos(min(1.0, max(-1.0, cb)))
+
+
+@compiled(signature=(array(np.float64, 1),) * 2)
+def _lambert_loop(beta, out):
+    for i in range(out.size):
+        out[i] = lambert_one(beta[i])
+
+
+@compiled(signature=(array(np.float64, 1),) * 4)
+def _geometry_loop(theta, cos_i, proj, beta):
+    for i in range(theta.size):
+        proj[i], beta[i] = orbit_geometry_one(theta[i], cos_i[i])
+
+
+#: Compiled kernels of this module (for :func:`yieldao._jit.precompile`).
+KERNELS = (_lambert_loop, _geometry_loop)
 
 
 def lambert_phase(phase_angle_rad) -> np.ndarray:
@@ -30,7 +85,20 @@ def lambert_phase(phase_angle_rad) -> np.ndarray:
     Phi(0) = 1 (full phase), Phi(pi/2) = 1/pi (quadrature), Phi(pi) = 0.
     """
     b = np.asarray(phase_angle_rad, dtype=float)
-    return (np.sin(b) + (np.pi - b) * np.cos(b)) / np.pi
+    out = np.empty(b.shape)
+    _lambert_loop(np.ascontiguousarray(b).ravel(), out.reshape(-1))
+    return out
+
+
+def orbit_geometry(theta_rad, cos_inclination):
+    """Projected separation in orbit radii and phase angle [rad] on circular orbits,
+    vectorised (:func:`orbit_geometry_one`)."""
+    th, ci = np.broadcast_arrays(np.asarray(theta_rad, dtype=float),
+                                 np.asarray(cos_inclination, dtype=float))
+    proj, beta = np.empty(th.shape), np.empty(th.shape)
+    _geometry_loop(np.ascontiguousarray(th).ravel(), np.ascontiguousarray(ci).ravel(),
+                   proj.reshape(-1), beta.reshape(-1))
+    return proj, beta
 
 
 def planet_flux_ratio(albedo, radius_m, orbital_distance_m, phase_angle_rad) -> np.ndarray:
@@ -60,11 +128,14 @@ class EECPopulation:
     seed: int
     #: Epochs (visits) per planet; entries are planet-major, ``n_epochs`` per planet.
     n_epochs: int = 1
-    #: The epochs sample each planet's orbit at equally spaced phases theta_0 + 2 pi m /
-    #: n_epochs (one orbit, for dynamic completeness) instead of independent phases.
-    orbit_phase_grid: bool = False
-    #: Orbital period of each entry's planet [yr] (Kepler's third law, circular orbit).
+    #: Planets kept if their orbit crosses the field at some phase (dynamic completeness,
+    #: :func:`draw_eec_population`'s ``whole_orbits``) instead of at the drawn epochs.
+    whole_orbits: bool = False
+    #: Orbital period [yr] (Kepler's third law, circular orbit), cos of the inclination
+    #: and orbital phase theta [rad] of each entry: the orbit elements that propagate it.
     period_yr: np.ndarray | None = None
+    cos_inclination: np.ndarray | None = None
+    orbit_phase_rad: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.star_index.size)
@@ -82,7 +153,7 @@ _CHUNK_STARS = 128  # fixed, so that a seed always gives the same planets
 def draw_eec_population(catalog: StarCatalog, params: YieldParams = YieldParams(),
                         n_per_star: int | None = None, seed: int | None = None,
                         field_arcsec=(0.0, np.inf), n_epochs: int | None = None,
-                        orbit_phase_grid: bool = False) -> EECPopulation:
+                        whole_orbits: bool = False) -> EECPopulation:
     """Draw EECs around every star of ``catalog`` with a seeded generator.
 
     Parameters
@@ -103,11 +174,12 @@ def draw_eec_population(catalog: StarCatalog, params: YieldParams = YieldParams(
         single-visit completeness; with more, a planet is kept if it is in the field at
         any epoch and counts as detected if any epoch detects it (AYO's revisits,
         [S15]; phases independent and uniform, a choice).
-    orbit_phase_grid : bool
-        The ``n_epochs`` epochs of a planet are its orbit sampled at the phases theta_0 +
-        2 pi m / n_epochs (theta_0 uniform): the table from which dynamic completeness
-        reads the phase of any visit (:func:`yieldao.yields.completeness.
-        dynamic_completeness_curves`).
+    whole_orbits : bool
+        Keep a planet if its orbit crosses the field at *some* phase (its projected
+        separation spans [a cos i, a] over an orbit) rather than at one of the drawn
+        epochs: the population of dynamic completeness, which propagates each planet to
+        every visit (:func:`yieldao.yields.revisits.dynamic_completeness_curves`). Needs
+        ``n_epochs`` = 1; the entries then hold each planet at its first visit's phase.
 
     Notes
     -----
@@ -127,6 +199,9 @@ def draw_eec_population(catalog: StarCatalog, params: YieldParams = YieldParams(
                          f"radius_max_rearth = {params.radius_max_rearth}")
     n_ep = check_integer("n_epochs", params.detection_epochs if n_epochs is None
                          else n_epochs, 1, 100)
+    if whole_orbits and n_ep != 1:
+        raise InputError(f"whole_orbits propagates each planet from one epoch; n_epochs = "
+                         f"{n_ep} must be 1")
     lo, hi = field_arcsec
     rng = np.random.default_rng(seed)
     parts = []
@@ -138,33 +213,33 @@ def draw_eec_population(catalog: StarCatalog, params: YieldParams = YieldParams(
         r_min = params.radius_min_coeff_rearth / np.sqrt(a_ee)
         radius = np.exp(rng.uniform(np.log(r_min), np.log(params.radius_max_rearth)))
         cos_i = rng.uniform(0.0, 1.0, size)
-        if orbit_phase_grid:     # one orbit sampled at n_ep equally spaced phases
-            theta = (rng.uniform(0.0, 2 * np.pi, size)[..., None]
-                     + 2 * np.pi * np.arange(n_ep) / n_ep)
-        else:                    # one independent phase per epoch
-            theta = rng.uniform(0.0, 2 * np.pi, size + (n_ep,))
+        theta = rng.uniform(0.0, 2 * np.pi, size + (n_ep,))   # one phase per epoch
         a_au = a_ee * np.sqrt(catalog.lbol_lsun[stars])[:, None]
-        proj = np.sqrt(np.cos(theta) ** 2 + (np.sin(theta) * cos_i[..., None]) ** 2)
-        sep = (a_au[..., None] * proj * AU_M
-               / (catalog.distance_pc[stars][:, None, None] * PARSEC_M) * ARCSEC_PER_RAD)
-        keep = ((sep >= lo) & (sep <= hi)).any(axis=-1)  # in the field at some epoch
+        orbit_arcsec = (a_au * AU_M / (catalog.distance_pc[stars][:, None] * PARSEC_M)
+                        * ARCSEC_PER_RAD)
+        proj, beta = orbit_geometry(theta, cos_i[..., None])
+        sep = orbit_arcsec[..., None] * proj
+        if whole_orbits:  # the orbit's projected separations span [a cos i, a]
+            keep = (orbit_arcsec >= lo) & (orbit_arcsec * cos_i <= hi)
+        else:             # in the field at some epoch
+            keep = ((sep >= lo) & (sep <= hi)).any(axis=-1)
         si, _ = np.nonzero(keep)
-        a_k, th_k, ci_k, r_k = a_au[keep], theta[keep], cos_i[keep], radius[keep]
-        beta = np.arccos(np.clip(np.sin(th_k) * np.sqrt(1.0 - ci_k ** 2)[:, None],
-                                 -1.0, 1.0))
+        a_k, r_k = a_au[keep], radius[keep]
         fr = planet_flux_ratio(params.geometric_albedo, r_k[:, None] * EARTH_RADIUS_M,
-                               a_k[:, None] * AU_M, beta)
+                               a_k[:, None] * AU_M, beta[keep])
         # Kepler's third law; an unknown mass from the main-sequence L ~ M^4 (a choice)
         mass = catalog.mass_msun[stars[si]]
         mass = np.where(np.isfinite(mass) & (mass > 0), mass,
                         catalog.lbol_lsun[stars[si]] ** 0.25)
         period = a_k ** 1.5 / np.sqrt(mass)                              # [yr]
         parts.append((np.repeat(stars[si], n_ep), np.repeat(a_k, n_ep),
-                      np.repeat(r_k, n_ep), beta.ravel(), sep[keep].ravel(), fr.ravel(),
-                      np.repeat(period, n_ep)))
+                      np.repeat(r_k, n_ep), beta[keep].ravel(), sep[keep].ravel(),
+                      fr.ravel(), np.repeat(period, n_ep), np.repeat(cos_i[keep], n_ep),
+                      theta[keep].ravel()))
     cols = [np.concatenate(c) for c in zip(*parts)]
     return EECPopulation(n_per_star=n, n_stars=len(catalog), star_index=cols[0].astype(np.int64),
                          semi_major_axis_au=cols[1], radius_rearth=cols[2],
                          phase_angle_rad=cols[3], separation_arcsec=cols[4],
                          flux_ratio=cols[5], seed=int(seed), n_epochs=n_ep,
-                         orbit_phase_grid=bool(orbit_phase_grid), period_yr=cols[6])
+                         whole_orbits=bool(whole_orbits), period_yr=cols[6],
+                         cos_inclination=cols[7], orbit_phase_rad=cols[8])

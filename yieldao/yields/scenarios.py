@@ -29,11 +29,12 @@ from ..defaults import YieldParams
 from ..errors import InputError, check_choice
 from .catalog import StarCatalog, exclude_close_binaries, load_catalog
 from .completeness import (CompletenessCurves, ContrastProfiles, PlanetPhotometry,
-                           completeness_curves, contrast_profiles,
-                           dynamic_completeness_curves, field_of_view_arcsec,
+                           completeness_curves, contrast_profiles, field_of_view_arcsec,
                            planet_photometry, planet_times_s)
 from .optimizer import Allocation, allocate
 from .population import draw_eec_population
+from .revisits import (OrbitPhotometry, dynamic_completeness_curves, orbit_photometry,
+                       orbit_times_s)
 
 __all__ = ["YieldSetup", "ScenarioResult", "prepare", "run_scenarios", "allocation_table",
            "summary_table", "grid_convergence", "curves_for", "SCENARIOS"]
@@ -46,7 +47,8 @@ class YieldSetup:
     """Everything shared by the scenarios: targets, planets and their photometry."""
 
     catalog: StarCatalog
-    photometry: PlanetPhotometry
+    #: Single-visit: planets at their drawn epochs; dynamic: planets on whole orbits.
+    photometry: PlanetPhotometry | OrbitPhotometry
     contrast_map: ContrastMap
     no_ao_map: ContrastMap | None
     params: YieldParams
@@ -83,6 +85,16 @@ def _check_same_optics(a: ContrastMap, b: ContrastMap) -> None:
                              "must describe the same coronagraph")
 
 
+def _best_case_profile(catalog, cmaps, p) -> ContrastProfiles:
+    """The elementwise-minimum raw contrast of all maps and of the static contrast: a
+    planet too faint for it is too faint for every scenario."""
+    cm0 = cmaps[0]
+    best = np.minimum.reduce([m.raw_contrast.min(axis=0) for m in cmaps]
+                             + [cm0.static_contrast])
+    best_map = cm0.with_magnitude_grid(np.zeros(1), best[None, :], static_contrast=best)
+    return contrast_profiles(best_map, len(catalog), static=True, p=p)
+
+
 def _prune(catalog, phot: PlanetPhotometry, cmaps, floor_min, p) -> np.ndarray:
     """Entries (planet x epoch) of planets that some scenario can detect within the longest
     allowed exposure, from the detection photometry ``phot`` of the whole population.
@@ -91,14 +103,19 @@ def _prune(catalog, phot: PlanetPhotometry, cmaps, floor_min, p) -> np.ndarray:
     with the floor fraction, so a planet too faint for the elementwise-minimum contrast
     of all maps (and the static contrast) at the smallest floor is too faint everywhere.
     """
-    cm0 = cmaps[0]
-    best = np.minimum.reduce([m.raw_contrast.min(axis=0) for m in cmaps]
-                             + [cm0.static_contrast])
-    best_map = cm0.with_magnitude_grid(np.zeros(1), best[None, :], static_contrast=best)
-    prof = contrast_profiles(best_map, len(catalog), static=True, p=p)
+    prof = _best_case_profile(catalog, cmaps, p)
     t_det, _ = planet_times_s(phot, prof, floor_min, max_detection_s=0.0)  # t_det only
     ne = phot.n_epochs  # keep a planet with all its epochs if any epoch is detectable
     return np.repeat((t_det <= p.max_single_observation_s).reshape(-1, ne).any(axis=1), ne)
+
+
+def _prune_orbits(catalog, phot: OrbitPhotometry, cmaps, floor_min, p) -> np.ndarray:
+    """Planets on whole orbits that some scenario can detect at some visit: exact in the
+    same way as :func:`_prune`, over the orbit's phase samples (the only phases a visit
+    reads, :func:`~yieldao.yields.revisits.dynamic_completeness_curves`)."""
+    t = orbit_times_s(phot, _best_case_profile(catalog, cmaps, p), floor_min,
+                      p.orbit_phase_samples, shortest=True, p=p)
+    return t <= p.max_single_observation_s
 
 
 def prepare(contrast_map: ContrastMap, *, catalog: StarCatalog | None = None,
@@ -118,12 +135,18 @@ def prepare(contrast_map: ContrastMap, *, catalog: StarCatalog | None = None,
     cat = exclude_close_binaries(cat, params.exclude_binaries_within_arcsec)
     if no_ao_map is not None:
         _check_same_optics(contrast_map, no_ao_map)
-    dynamic = params.survey_model == "dynamic"
-    pop = draw_eec_population(cat, params, field_arcsec=field_of_view_arcsec(params),
-                              n_epochs=(params.orbit_phase_samples if dynamic
-                                        else params.detection_epochs),
-                              orbit_phase_grid=dynamic)
     maps = [contrast_map] + ([no_ao_map] if no_ao_map is not None else [])
+    if params.survey_model == "dynamic":
+        pop = draw_eec_population(cat, params, field_arcsec=field_of_view_arcsec(params),
+                                  n_epochs=1, whole_orbits=True)
+        found = orbit_photometry(cat, contrast_map, params, population=pop)
+        keep = _prune_orbits(cat, found, maps, min(floors), params)
+        pruned = int((~keep).sum())
+        phot = found.take(keep)
+        return YieldSetup(catalog=cat, photometry=phot, contrast_map=contrast_map,
+                          no_ao_map=no_ao_map, params=params, n_planets_pruned=pruned)
+    pop = draw_eec_population(cat, params, field_arcsec=field_of_view_arcsec(params),
+                              n_epochs=params.detection_epochs)
     # the detection terms are computed once, for every planet, and restricted to the kept
     # ones (the same values: elementwise per planet); the characterisation terms only
     # for the kept planets
@@ -204,8 +227,9 @@ def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
     """Run the requested scenarios for every floor fraction; returns ScenarioResults.
 
     The stable baseline is always computed (relative yields need it). ``lgs_magnitudes``
-    defaults to the map's magnitude grid. ``ngs-weighted`` needs ``lgs`` over the grid
-    (it is run if missing).
+    defaults to the map's magnitude grid. ``ngs-weighted`` weights the LGS yields at
+    those magnitudes (run if ``lgs`` is not requested) by the baseline targets' V, each
+    at the nearest of them.
     """
     p = setup.params
     floors = tuple(p.noise_floor_fractions if floor_fractions is None else floor_fractions)
@@ -237,10 +261,11 @@ def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
             alloc, _ = _optimise(setup, prof, f, budget_s)
             out.append(_result("no-ao", f, np.nan, alloc, base))
         lgs = {}
+        # the NGS weighting uses the LGS sweep's magnitudes (nearest of them), the map's
+        # grid unless lgs_magnitudes is given
+        wgrid = np.unique(mags)
         if "lgs" in scenarios or "ngs-weighted" in scenarios:
-            run_mags = mags if "lgs" in scenarios else grid
-            if "ngs-weighted" in scenarios:
-                run_mags = np.union1d(run_mags, grid)
+            run_mags = wgrid
             for m in run_mags:
                 alloc, _ = _optimise(setup, contrast_profiles(cm, n, float(m), p=p), f,
                                      budget_s)
@@ -249,16 +274,16 @@ def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
                     out.append(_result("lgs", f, m, alloc, base))
             tick(f"floor {f:g}: LGS sweep over {len(run_mags)} magnitudes")
         if "ngs-weighted" in scenarios:
-            w = ngs_weights(setup.catalog.v_mag[stable.observed], grid)
-            rel = float(sum(w[i] * lgs[float(m)].yield_eecs for i, m in enumerate(grid))
+            w = ngs_weights(setup.catalog.v_mag[stable.observed], wgrid)
+            rel = float(sum(w[i] * lgs[float(m)].yield_eecs for i, m in enumerate(wgrid))
                         / base)
             out.append(ScenarioResult(
                 "ngs-weighted", f, np.nan, rel * base, rel, stable.n_targets, np.nan, np.nan,
                 None, note="LGS relative yields weighted by the baseline targets' V "
-                           "(nearest grid magnitude); no allocation, no bound"))
+                           "(nearest LGS magnitude of the sweep); no allocation, no bound"))
             v_paper = np.repeat(list(PAPER_NGS_SAMPLE), list(PAPER_NGS_SAMPLE.values()))
-            w = ngs_weights(v_paper, grid)
-            rel = float(sum(w[i] * lgs[float(m)].yield_eecs for i, m in enumerate(grid))
+            w = ngs_weights(v_paper, wgrid)
+            rel = float(sum(w[i] * lgs[float(m)].yield_eecs for i, m in enumerate(wgrid))
                         / base)
             out.append(ScenarioResult(
                 "ngs-paper-sample", f, np.nan, rel * base, rel, int(v_paper.size), np.nan,
@@ -298,7 +323,8 @@ def summary_table(results):
 
 
 def allocation_table(results, catalog: StarCatalog, observed_only: bool = True):
-    """pandas DataFrame of per-star allocations (star, V, distance, visits, time per visit,
+    """pandas DataFrame of per-star allocations (star, V, distance, visits, delay between
+    visits [yr] (NaN for the single-visit model), time per visit,
     total time, completeness, expected EECs, characterisation time) of every result."""
     import pandas as pd
 
@@ -313,7 +339,10 @@ def allocation_table(results, catalog: StarCatalog, observed_only: bool = True):
             "lgs_magnitude": r.lgs_magnitude, "star": catalog.name[sel],
             "spectral_type": catalog.spectral_type[sel],
             "v_mag": catalog.v_mag[sel], "distance_pc": catalog.distance_pc[sel],
-            "visits": np.where(a.observed[sel], a.n_visits, 0),
+            "visits": (a.visits[sel] if a.visits is not None
+                       else np.where(a.observed[sel], a.n_visits, 0)),
+            "delay_yr": (a.delay_yr[sel] if a.delay_yr is not None
+                         else np.full(int(np.sum(sel)), np.nan)),
             "exposure_per_visit_s": a.exposure_per_visit_s[sel],
             "total_time_s": a.total_time_s[sel], "completeness": a.completeness[sel],
             "expected_eecs": a.expected_eecs[sel], "char_time_s": a.char_time_s[sel]}))
