@@ -12,7 +12,8 @@ the map, not on its AO). The photometry is the map's (issue 10); the ladder sets
 ``allow_map_mismatch = True`` once, before the first rung (a no-op while band and area
 are the map's), so that the collecting-area rung can override the map. Beside the
 ladder (``SIDE``, each one field away from the package defaults): the single-visit
-survey model and its independent-phase revisit credit.
+survey model and its independent-phase revisit credit, unequal revisit exposures (the
+cost of the equal-exposure approximation) and a finer phase table.
 
 Rungs (cumulative; the script prints each as ``field: old -> new``):
 
@@ -116,6 +117,11 @@ SIDE = (
     ("single-visit, any of six visits at independent phases",
      {"survey_model": "single-visit", "detection_epochs": 6},
      "over-credits revisits less than an orbit apart"),
+    ("revisit exposures 0.25-2x the first's", {"revisit_exposure_ratios": (0.25, 0.5, 1.0,
+                                                                           2.0)},
+     "what the equal-exposure approximation costs (AYO optimises each visit's exposure)"),
+    ("48 phase samples per orbit", {"orbit_phase_samples": 48},
+     "convergence of the phase table (default 24)"),
 )
 PAPER = {f: PAPER_NUMBERS[f"stable_yield_f{f:g}"][0] for f in (0.1, 0.5)}
 

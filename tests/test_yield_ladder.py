@@ -32,7 +32,7 @@ def test_the_ladder_starts_from_the_dynamic_default_and_names_the_conventions():
     assert {"exozodi_distance", "noise_floor_reference", "count_rule",
             "collecting_area_m2", "optics_throughput", "quantum_efficiency"} <= changed
     side = ladder.side_params(YieldParams())
-    assert [s[3].survey_model for s in side] == ["single-visit", "single-visit"]
+    assert [s[3].survey_model for s in side[:2]] == ["single-visit", "single-visit"]
     assert side[1][3].detection_epochs == YieldParams().min_visits
 
 

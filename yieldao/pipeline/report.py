@@ -264,6 +264,24 @@ def _convention_lines(res: DemoResults, yconv) -> list:
                     f"Counting only characterisable EECs gives "
                     f"{char['stable_f0.1'] / char['stable_f0.5']:.2f}x: the 950 nm spectrum "
                     "(IWA 1.7x larger in arcsec, S/N 10 at R = 70) is where the floor binds.")
+    noao = [(r.convention, r["noao_rel_f0.5"], r["noao_rel_f0.1"]) for _, r in yconv.iterrows()]
+    lo5, hi5 = min(v[1] for v in noao), max(v[1] for v in noao)
+    lo1, hi1 = min(v[2] for v in noao), max(v[2] for v in noao)
+    text.append(f"* **No AO** (paper {PAPER['noao_rel_f0.5'][0]} / "
+                f"{PAPER['noao_rel_f0.1'][0]}): the conventions above span {lo5:.3f}-{hi5:.3f} "
+                f"at floor 1/2 and {lo1:.3f}-{hi1:.3f} at 1/10, so no single one explains "
+                "the pair: the relative loss is set by the open-loop contrast of series C "
+                "through this coronagraph (its synthetic modes and their sensitivities are "
+                "stand-ins for the paper's), against which the floor and the survey act.")
+    y = res.yields
+    if y.ngs_paper_sample_rel is not None and y.ngs_weighted_rel is not None:
+        text.append(f"* **NGS weighted** (paper {PAPER['ngs_weighted_f0.5'][0]} / "
+                    f"{PAPER['ngs_weighted_f0.1'][0]}): with this target list "
+                    f"{y.ngs_weighted_rel[0.5]:.3f} / {y.ngs_weighted_rel[0.1]:.3f}; with the "
+                    f"sample the paper states (ten V = 3, ninety V = 5) "
+                    f"{y.ngs_paper_sample_rel[0.5]:.3f} / {y.ngs_paper_sample_rel[0.1]:.3f}: "
+                    "the method is the paper's, the weights are the target list's "
+                    "(`yields/ngs_weighting_table.csv`).")
     text.append("* **Coronagraph**: the default design (core throughput 0.229 at 10 lambda/D, "
                 "IWA 4.05 lambda/D; section 'Coronagraph') is not the paper's, whose "
                 "Table 2 geometry has no usable 20 % design here; a higher throughput raises "

@@ -94,6 +94,10 @@ def run(args, config) -> int:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     cols = ["scenario", "floor_fraction", "yield_eecs", "relative_yield", "n_targets",
             "bound_gap_eecs"]
+    print(f"survey model: {p.survey_model} completeness; exozodi at the "
+          f"{p.exozodi_distance} distance, floor referenced to the {p.noise_floor_reference}, "
+          f"counting {p.count_rule} EECs (yields.survey_model, exozodi_distance, "
+          "noise_floor_reference, count_rule)")
     print(summary[summary["scenario"] != "lgs"][cols].to_string(index=False))
     print(f"wrote {out}/summary.csv, allocations.csv, dropped_stars.csv and "
           f"{len(figures)} figure{'s' * (len(figures) != 1)} "
