@@ -9,7 +9,7 @@ from yieldao.ao.products import best_per_magnitude, read_residuals_csv, write_re
 from yieldao.ao.stability import check_controller
 from yieldao.ao.transfer import integrator_coefficients
 from yieldao.ao.wfs import modal_noise_psd
-from yieldao.defaults import LoopParams
+from yieldao.defaults import STABILITY_MARGINS, LoopParams
 from yieldao.errors import InputError
 from yieldao.wavefront.products import ModalPSD
 
@@ -62,9 +62,15 @@ def test_integrator_gain_is_global_minimum_over_stable_range():
     psd = analytic_psd()
     grid = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 1000.0)
     noise = noise_for(1000.0)
-    fit = optimize_integrator(grid, noise)
+    # the paper's constraints (default): the coefficient box a_0 <= 1 and the exact
+    # sampled-data stability limit z^2 - z + g = 0, g < 1, coincide; the hybrid model's
+    # pi^2 / 9 = 1.097 is not reached
+    assert max_integrator_gain(1e-3) == pytest.approx(1.0, rel=1e-6)
+    margins = LoopParams(min_gain_margin=STABILITY_MARGINS[0],
+                         min_phase_margin_deg=STABILITY_MARGINS[1])
+    fit = optimize_integrator(grid, noise, margins)
     gain, var = fit.gain, fit.residual_variance_m2
-    gmax = max_integrator_gain(1e-3)
+    gmax = max_integrator_gain(1e-3, margins)
     assert gmax == pytest.approx(np.pi ** 2 / 9 / 2.5, rel=1e-3)   # GM >= 2.5 binds
     dense = np.linspace(0, gmax, 3001)
     ep, en = transfer_integrals(grid, *integrator_coefficients(dense))
@@ -207,8 +213,11 @@ def test_user_controller_is_checked_and_evaluated():
     opt = modal_residuals(psd, MAGS[:2], 100.0)
     user = controller_residuals(psd, MAGS[:2], 100.0, opt.a, opt.b)
     np.testing.assert_allclose(user.residual_variance_m2, opt.residual_variance_m2, rtol=1e-12)
+    controller_residuals(psd, MAGS[:2], 100.0, [0.9], [1.0])         # stable: accepted
+    margins = LoopParams(min_gain_margin=STABILITY_MARGINS[0],
+                         min_phase_margin_deg=STABILITY_MARGINS[1])
     with pytest.raises(UnstableControllerError, match="gain margin"):
-        controller_residuals(psd, MAGS[:2], 100.0, [0.9], [1.0])     # GM 1.2 < 2.5
+        controller_residuals(psd, MAGS[:2], 100.0, [0.9], [1.0], loop=margins)  # GM 1.2
     with pytest.raises(UnstableControllerError):
         controller_residuals(psd, MAGS[:2], 100.0, [0.3, 0, 0], [1.3, 0.0])  # unstable pole
 
@@ -384,3 +393,31 @@ def test_shared_predictive_design_gives_the_same_controllers_bit_for_bit(tmp_pat
         modal_residuals(two, MAGS, 1000.0, "integrator", loop=loop, candidates=full)
     with pytest.raises(InputError, match="ladder=True"):
         optimize_predictive(grid, noise, loop, ladder=False, candidates=design, **short)
+
+
+def test_paper_constraints_with_the_exact_sampled_data_check():
+    """Default constraints (the paper's: the box and stability) with the exact check
+    (``LoopParams.exact_check_tolerance``): every returned controller is stable in the
+    exact sampled-data model, its reported variance is within 5 % of its exact one (or is
+    the exact one), and in exact terms it is never more than 5 % worse than the optimum
+    under the package's margins (on series C it is better: the report's margins row)."""
+    from yieldao.ao.bound import sampled_data_residual_parts
+    psd = analytic_psd()
+    margins = LoopParams(min_gain_margin=STABILITY_MARGINS[0],
+                         min_phase_margin_deg=STABILITY_MARGINS[1])
+    below = []
+    for rate in (100.0, 1000.0):
+        paper = modal_residuals(psd, MAGS, rate, "predictive")
+        safe = modal_residuals(psd, MAGS, rate, "predictive", loop=margins)
+
+        def exact(r):
+            return sampled_data_residual_parts(psd.freq_hz, psd.psd_m2_per_hz, rate, r.a,
+                                               r.b, r.noise_psd_m2_per_hz)["total"]
+        ep, es = exact(paper), exact(safe)
+        assert np.all(np.isfinite(ep))
+        assert np.all(ep <= 1.05 * paper.residual_variance_m2 * (1 + 1e-12))
+        assert np.all(ep <= 1.05 * es + 1e-40)
+        assert ep.sum() <= 1.01 * es.sum()
+        assert np.all(paper.gain_margin >= 1.0)
+        below.append(np.any(paper.gain_margin < 2.5))
+    assert any(below)          # the paper's constraints admit loops the margins exclude

@@ -12,7 +12,7 @@ import pytest
 from yieldao.ao import modal_residuals
 from yieldao.ao import simulate as S
 from yieldao.ao.bound import sampled_data_residual_parts
-from yieldao.ao.optimize import evaluation_grid, transfer_integrals
+from yieldao.defaults import STABILITY_MARGINS, LoopParams
 from yieldao.errors import InputError
 from yieldao.wavefront import generate_series, modal_psd, pca_decompose
 
@@ -139,7 +139,12 @@ def test_hybrid_model_bias_is_the_held_command(psd_b):
     controller sees the exact discrete plant z^-(1+d). For an optimised predictive
     controller at V = -4 (1 kHz) the exact sampled-data model is 0.5-5 % (RMS) above the
     hybrid one for every mode, and the simulation follows the exact model (1.5 %)."""
-    res = modal_residuals(psd_b, [-4.0], 1000.0, "predictive")
+    # with the package's margins (the exact check is off there): its premise is the
+    # hybrid model's variance, which the default replaces by the exact one where they
+    # differ by > 5 %
+    margins = LoopParams(min_gain_margin=STABILITY_MARGINS[0],
+                         min_phase_margin_deg=STABILITY_MARGINS[1])
+    res = modal_residuals(psd_b, [-4.0], 1000.0, "predictive", loop=margins)
     chk = S.simulate_residuals(psd_b, res, n_frames=12_000, n_realisations=2, seed=2)
     exact_over_hybrid = np.sqrt(chk.sampled_variance_m2 / chk.analytic_variance_m2)
     assert np.all((exact_over_hybrid > 1.005) & (exact_over_hybrid < 1.05)), exact_over_hybrid

@@ -5,6 +5,8 @@ touch at the loop's Nyquist frequency is a phase crossing in both."""
 import numpy as np
 import pytest
 
+from yieldao.defaults import STABILITY_MARGINS as M  # the package's margins
+
 from yieldao.ao.stability import (_POLE_TOLERANCE, _margin_factors, _schur_cohn_kernel, acceptable,
                                   characteristic_coefficients, check_controller, is_stable,
                                   margin_grid)
@@ -32,11 +34,11 @@ def _near_margin(period, a, b, delay, n_bisect=44):
     a, b = a[acting], b[acting]
     lo = np.zeros(a.shape[0])
     hi = np.full(a.shape[0], 8.0)
-    keep = ~check_controller(period, a * hi[:, None], b, delay).acceptable
+    keep = ~check_controller(period, a * hi[:, None], b, delay, *M).acceptable
     a, b, lo, hi = a[keep], b[keep], lo[keep], hi[keep]
     for _ in range(n_bisect):
         mid = 0.5 * (lo + hi)
-        ok = check_controller(period, a * mid[:, None], b, delay).acceptable
+        ok = check_controller(period, a * mid[:, None], b, delay, *M).acceptable
         lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
     s = np.concatenate([lo, hi, np.nextafter(lo, hi), np.nextafter(hi, lo)])
     return np.tile(a, (4, 1)) * s[:, None], np.tile(b, (4, 1))
@@ -62,19 +64,19 @@ def test_fast_mask_equals_full_report_on_random_and_near_margin_controllers(peri
     ai, bi = integrator_coefficients(np.concatenate([rng.uniform(0, 1.5, 1000), [0.0]]))
     ain, bin_ = _near_margin(period, ai[:100], bi[:100], delay)
     for aa, bb in ((a, b), (box[:, :3], box[:, 3:]), (ai, bi)):
-        full = check_controller(period, aa, bb, delay).acceptable
-        fast = acceptable(period, aa, bb, delay)
+        full = check_controller(period, aa, bb, delay, *M).acceptable
+        fast = acceptable(period, aa, bb, delay, *M)
         assert fast.dtype == bool and fast.shape == full.shape
         np.testing.assert_array_equal(fast, full)
         assert full.any() and not full.all()        # both outcomes are exercised
     # pairs 1e-14 apart on either side of the boundary: rounding may split a few
     for aa, bb in ((an, bn), (ain, bin_)):
-        fast = acceptable(period, aa, bb, delay)
+        fast = acceptable(period, aa, bb, delay, *M)
         n_diff = _assert_same_mask_but_at_the_thresholds(period, aa, bb, delay, fast)
         assert n_diff <= 0.02 * aa.shape[0]
         assert fast.any() and not fast.all()
     # other margin requirements
-    for gm, pm in ((1.5, 30.0), (4.0, 60.0)):
+    for gm, pm in ((1.5, 30.0), (4.0, 60.0), (1.0, 0.0)):   # (1, 0): the paper's default
         np.testing.assert_array_equal(acceptable(period, a, b, delay, gm, pm),
                                       check_controller(period, a, b, delay, gm, pm).acceptable)
 
@@ -83,7 +85,7 @@ def test_near_margin_pairs_straddle_the_boundary():
     a, b = _random_pq22(np.random.default_rng(3), 200)
     an, bn = _near_margin(1e-3, a, b, 1.0)
     n = an.shape[0] // 4
-    ok = acceptable(1e-3, an, bn, 1.0)
+    ok = acceptable(1e-3, an, bn, 1.0, *M)
     assert n > 20 and ok[:n].mean() > 0.95 and ok[n:2 * n].mean() < 0.05
     rel = np.abs(an[n:2 * n] - an[:n]).max() / np.abs(an[:n]).max()
     assert rel < 1e-12
@@ -102,11 +104,11 @@ def test_minus_180_at_nyquist_is_a_phase_crossing_whatever_the_rounding():
                   [-0.87483911, 0.85189434]])
     L = open_loop(f, period, a, b, 1.0)
     assert np.all(L[:, -1].real < 0) and np.all(np.abs(L[:, -1].imag) < 1e-15)
-    rep = check_controller(period, a, b, 1.0)
+    rep = check_controller(period, a, b, 1.0, *M)
     np.testing.assert_allclose(rep.gain_margin, 1 / np.abs(L[:, -1]), rtol=1e-12)
     np.testing.assert_allclose(rep.f_phase_crossing_hz, f[-1])
     assert np.all(rep.gain_margin < 2.5) and np.all(rep.stable)
-    assert not acceptable(period, a, b, 1.0).any()
+    assert not acceptable(period, a, b, 1.0, *M).any()
     assert not rep.acceptable.any()
     # a phase a hair either side of -180 deg at the last point gives the same margin
     from yieldao.ao.stability import margins_from_response

@@ -109,10 +109,17 @@ def test_margins_match_python_control():
 
 
 def test_default_margins_and_user_controller_reporting():
+    from yieldao.defaults import STABILITY_MARGINS
+    # the default is the paper's stability-only constraint; the package's margins an option
     rep = check_controller(T, *integrator_coefficients([0.3, 0.5, 1.2]))
-    np.testing.assert_array_equal(rep.acceptable, [True, False, False])   # GM 3.66, 2.19
+    np.testing.assert_array_equal(rep.acceptable, [True, True, False])
     assert not rep.stable[2]
+    rep = check_controller(T, *integrator_coefficients([0.3, 0.5, 1.2]), 1.0,
+                           *STABILITY_MARGINS)
+    np.testing.assert_array_equal(rep.acceptable, [True, False, False])   # GM 3.66, 2.19
     with pytest.raises(UnstableControllerError, match="gain margin"):
+        require_stable(T, *integrator_coefficients(0.5), 1.0, *STABILITY_MARGINS)
+    with pytest.raises(UnstableControllerError):
         require_stable(T, *integrator_coefficients(1.2))
     with pytest.raises(UnstableControllerError):
         require_stable(T, [0.9, 0.0, 0.0], [1.5, -0.2])   # unstable controller pole

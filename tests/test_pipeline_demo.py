@@ -41,8 +41,10 @@ def test_reduced_demo_writes_every_table_figure_and_the_report(reduced_run):
     # issue 26: the measured causes, one convention at a time, each a run of its own
     assert "### Why the yields differ from the paper (measured)" in report
     conv = numbers.conventions
-    assert list(conv)[0] == "package defaults" and len(conv) == 6
+    assert list(conv)[0] == "package defaults" and len(conv) == 7
     base = conv["package defaults"]
+    margins = conv["AO with the package's stability margins"]
+    assert margins["C_sigma_V-4_pm"] > 0 and margins["stable_f0.5"] == base["stable_f0.5"]
     assert conv["count characterisable EECs only"]["stable_f0.5"] < base["stable_f0.5"]
     assert conv["single-visit completeness"]["stable_f0.5"] < base["stable_f0.5"]
     assert saved["conventions"] == conv

@@ -139,6 +139,12 @@ class WFSParams:
     pixel_noise: str = "flat"
 
 
+#: The package's stability margins (gain margin, phase margin [deg]): the named option
+#: beside the paper's stability-only constraint, and the re-optimisation of the
+#: controllers the exact sampled-data check rejects (``LoopParams``).
+STABILITY_MARGINS = (2.5, 45.0)
+
+
 @dataclass(frozen=True)
 class LoopParams:
     """AO temporal model ([P22] section 3 and app. AO_loop_TF)."""
@@ -159,9 +165,22 @@ class LoopParams:
     #: [0.5, 1), zeros in (-1, 1)) added to the global sample (default 0: none).
     predictive_coefficient_bound: float = 1.0
     predictive_pole_starts: int = 0
-    #: Minimum stability margins for any controller the optimisers return.
-    min_gain_margin: float = 2.5
-    min_phase_margin_deg: float = 45.0
+    #: Minimum stability margins for any controller the optimisers return. Default: the
+    #: paper's constraints, closed-loop stability only (section 4.1.2, eqs. 9, 27: the
+    #: coefficient box and stability; gain margin >= 1 and phase margin >= 0 hold for
+    #: every stable loop of these plants). The package's former margins, gain margin >=
+    #: 2.5 and phase margin >= 45 deg, are a named option shown beside in the report
+    #: (``STABILITY_MARGINS``) and the fallback of ``exact_check_tolerance``.
+    min_gain_margin: float = 1.0
+    min_phase_margin_deg: float = 0.0
+    #: Every optimised controller is scored with the exact sampled-data model too
+    #: (yieldao.ao.bound.sampled_data_residual_parts: aliasing and the DAC hold that the
+    #: paper's hybrid model approximates). Where the exact variance exceeds the hybrid one
+    #: by more than this fraction (or the sampled-data loop is unstable), the optimiser
+    #: may have exploited the hybrid model's optimism near instability: for that
+    #: (magnitude, mode) the exact cost decides between it and the optimum under
+    #: ``STABILITY_MARGINS``, and its residual is the exact variance. None: no check.
+    exact_check_tolerance: float | None = 0.05
     #: Treatment of the input PSD above the data's Nyquist frequency (200 Hz for the
     #: paper's 400 Hz series) when the loop Nyquist is higher: "zero" (default, the
     #: paper's data stop at 200 Hz and its residuals integrate them only) or "powerlaw"

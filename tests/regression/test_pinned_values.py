@@ -48,17 +48,25 @@ def test_optimal_gains_and_residuals_of_series_B(series_b_small):
     # and no PSD extrapolation above 200 Hz (was [[0.43858618, 0.36466029, 0.43858618],
     # [0.27648775, 0.11004670, 0.18949918]], totals 2.75623694, 4.58292115, 7.72809614 and
     # predictive 6.42267283, 6.66092203, 7.72787180; predictive also on the noise ladder)
-    np.testing.assert_allclose(integ.gain[:2, :3], [[0.43858618, 0.304025319, 0.43858618],
-                                                    [0.264813075, 0.077815993, 0.187584777]],
+    # re-pinned 2026-12-18 (issue 27): the default constraints are the paper's (box and
+    # closed-loop stability, no gain/phase margins), so at V = -4 modes 1 and 3 take gains
+    # above the GM >= 2.5 limit 0.4386 (was [[0.43858618, 0.304025319, 0.43858618], ...]);
+    # the exact sampled-data check keeps them (within 5 % of the hybrid variance)
+    np.testing.assert_allclose(integ.gain[:2, :3], [[0.604870689, 0.304025314, 0.513217938],
+                                                    [0.264813078, 0.077815993, 0.187584773]],
                                rtol=0.02)
     # re-pinned (issue 11): without the high-pass mode 3 keeps a small gain at V = 3 (its
     # sub-hertz power is worth correcting); was "< 0.01" (left open)
     assert integ.gain[2, 2] == pytest.approx(0.010121478, rel=0.05)
+    # re-pinned 2026-12-18 (issue 27, paper constraints + exact check; was 1.944932911,
+    # 3.932416764, 7.033616241 and predictive 5.301101985, 5.590528324, 6.847175634: where
+    # the hybrid model is > 5 % optimistic the reported variance is now the exact one,
+    # which is why V = 0 and 3 rise slightly)
     np.testing.assert_allclose(np.sqrt(integ.total_residual_variance_m2()) * 1e12,
-                               [1.944932911, 3.932416764, 7.033616241], rtol=0.02)
+                               [1.90768655, 3.932416775, 7.033616272], rtol=0.02)
     pred = modal_residuals(psd8, [-4.0, 0.0, 3.0], 100.0, "predictive", ideal_wfs(8, 64))
     np.testing.assert_allclose(np.sqrt(pred.total_residual_variance_m2()) * 1e12,
-                               [5.301101985, 5.590528324, 6.847175634], rtol=0.02)
+                               [5.151225131, 5.68782678, 6.87263745], rtol=0.02)
 
 
 def test_dark_hole_contrasts(shared_cache):
@@ -79,9 +87,13 @@ def test_dark_hole_contrasts(shared_cache):
     # slightly different WFS noise of the new modes). Before (2026-12-16, issues 11 and
     # 13): [1.760e-10, 2.834e-10, 7.855e-10, 2.225e-9, 4.012e-9, 4.691e-9], static
     # 8.4539e-11, B open 1.16115e-10.
+    # Re-pinned 2026-12-18 (issue 27): the paper's AO constraints (box and stability, the
+    # exact sampled-data check) -- V = -4 improves 10 %, the rest within 0.5 %. Before:
+    # [1.34977137e-10, 1.87657342e-10, 4.85701920e-10, 1.51177899e-09, 3.01695160e-09,
+    # 3.70256398e-09].
     np.testing.assert_allclose(c_pred.dark_hole_mean,
-                               [1.34977137e-10, 1.87657342e-10, 4.85701920e-10,
-                                1.51177899e-09, 3.01695160e-09, 3.70256398e-09], rtol=0.03)
+                               [1.21039480e-10, 1.92239346e-10, 4.85837670e-10,
+                                1.51246938e-09, 3.01855830e-09, 3.72061423e-09], rtol=0.03)
     assert c_pred.static_dark_hole_mean == pytest.approx(6.86324198e-11, rel=1e-4, abs=0)
     b_open = compute_contrast(ContrastScenario("B", "open", n_pix=16, magnitudes=mags),
                               small, cache_dir=shared_cache)
@@ -116,11 +128,14 @@ def test_relative_yields_of_the_reduced_main_job(reduced_demo):
     # The contrast gain is unchanged. Before (single-visit): stable 37.1488 / 38.7608,
     # no-AO 0.0520071 / 0.183691, LGS -4 0.763825 / 0.903408, NGS-weighted (1/2) 0.106470,
     # NGS (1/10) 0.292295.
+    # Re-pinned 2026-12-18 (issue 27): the paper's AO constraints (box and stability, no
+    # margins; the exact sampled-data check) -> LGS -4 0.750314 / 0.886015 -> 0.800885 /
+    # 0.907988, NGS (1/10) 0.343257 -> 0.343220, contrast gain 19.0692 -> 18.5722.
     expected = {"stable_yield_f0.5": 84.8072, "stable_yield_f0.1": 86.0672,
                 "noao_rel_f0.5": 0.0819270, "noao_rel_f0.1": 0.214911,
-                "lgs_m4_rel_f0.5": 0.750314, "lgs_m4_rel_f0.1": 0.886015,
-                "ngs_weighted_f0.5": 0.144276, "ngs_f0.1": 0.343257,
-                "C_contrast_gain_V0": 19.0692}
+                "lgs_m4_rel_f0.5": 0.800885, "lgs_m4_rel_f0.1": 0.907988,
+                "ngs_weighted_f0.5": 0.144240, "ngs_f0.1": 0.343220,
+                "C_contrast_gain_V0": 18.5722}
     flat = n.to_dict()
     for key, value in expected.items():
         assert flat[key] == pytest.approx(value, rel=0.05), key

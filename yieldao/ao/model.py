@@ -6,11 +6,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..defaults import LoopParams, TelescopeParams, WFSParams, parse_magnitudes
+from ..defaults import (STABILITY_MARGINS, LoopParams, TelescopeParams, WFSParams,
+                        parse_magnitudes)
 from ..errors import InputError, check_choice, check_finite, check_integer, check_positive
 from ..wavefront.products import ModalPSD
 from . import wfs as _wfs
-from .bound import minimum_variance_bound
+from .bound import minimum_variance_bound, sampled_data_residual_parts
 from .lqg import optimize_lqg
 from .optimize import (PredictiveCandidates, evaluation_grid, optimize_integrator,
                        optimize_predictive, predictive_candidates, residual_variance)
@@ -198,19 +199,58 @@ def modal_residuals(psd: ModalPSD, magnitudes, rate_hz: float, controller: str =
         return _product("bound", psd=psd, mags=mags, rate_hz=rate_hz, noise_model=noise_model,
                         loop=loop, grid=grid, noise=noise, a=a, b=a.copy(),
                         var=bd.variance_m2, rep=rep)
-    fit = optimize_integrator(grid, noise, loop)
-    if controller == "predictive":
-        fit = optimize_predictive(grid, noise, loop, integrator_gain=fit.gain, seed=seed,
-                                  candidates=candidates)
-    elif controller == "lqg":
-        fit = optimize_lqg(grid, noise, psd.freq_hz, psd.psd_m2_per_hz, loop, integrator=fit)
-    a, b, var = fit.a, fit.b, fit.residual_variance_m2
+    if controller == "predictive" and candidates is None:
+        # one ladder design (under ``loop``'s constraints) for both searches below, as
+        # with shared candidates: the result does not depend on who designed them
+        candidates = predictive_candidates(grid, loop, seed=seed)
+    a, b, var = _optimise(controller, grid, noise, psd, loop, seed, candidates)
+    exact = _exact_variance(psd, rate_hz, a, b, noise, loop)
+    if exact is not None:
+        off = ~(exact <= (1.0 + loop.exact_check_tolerance) * var)
+        if off.any():
+            # the hybrid model is > tol optimistic (or the sampled-data loop unstable):
+            # the exact cost decides between this controller and the margin-constrained
+            # optimum, and the residual is the exact variance of the one kept
+            safe = replace(loop, min_gain_margin=STABILITY_MARGINS[0],
+                           min_phase_margin_deg=STABILITY_MARGINS[1])
+            a2, b2, _ = _optimise(controller, grid, noise, psd, safe, seed, candidates)
+            exact2 = _exact_variance(psd, rate_hz, a2, b2, noise, safe, force=True)
+            swap = off & (exact2 < exact)
+            a, b, var = a.copy(), b.copy(), var.copy()
+            a[swap], b[swap] = a2[swap], b2[swap]
+            var[off] = np.where(swap, exact2, exact)[off]
     rep = check_controller(T, a, b, loop.pure_delay_frames, loop.min_gain_margin,
                            loop.min_phase_margin_deg)
     if not np.all(rep.acceptable):   # optimisers only return acceptable controllers
         raise RuntimeError("internal error: optimiser returned a controller below the margins")
     return _product(controller, psd=psd, mags=mags, rate_hz=rate_hz, noise_model=noise_model,
                     loop=loop, grid=grid, noise=noise, a=a, b=b, var=var, rep=rep)
+
+
+def _optimise(controller, grid, noise, psd, loop, seed, candidates):
+    """(a, b, hybrid residual variance) of the optimised controllers under ``loop``'s
+    constraints (the integrator first: the predictive and LQG searches start from it)."""
+    fit = optimize_integrator(grid, noise, loop)
+    if controller == "predictive":
+        fit = optimize_predictive(grid, noise, loop, integrator_gain=fit.gain, seed=seed,
+                                  candidates=candidates)
+    elif controller == "lqg":
+        fit = optimize_lqg(grid, noise, psd.freq_hz, psd.psd_m2_per_hz, loop, integrator=fit)
+    return fit.a, fit.b, fit.residual_variance_m2
+
+
+def _exact_variance(psd, rate_hz, a, b, noise, loop, force: bool = False):
+    """(n_mag, n_modes) exact sampled-data residual variance of the controllers (inf
+    where that loop is unstable; ``LoopParams.exact_check_tolerance``), or None when the
+    check is off, the constraints already are the margins (unless ``force``), or the
+    delay is not an integer number of frames (the exact model needs one)."""
+    d = loop.pure_delay_frames
+    if loop.exact_check_tolerance is None or float(d) != round(d) or (
+            not force and loop.min_gain_margin >= STABILITY_MARGINS[0]
+            and loop.min_phase_margin_deg >= STABILITY_MARGINS[1]):
+        return None
+    return sampled_data_residual_parts(psd.freq_hz, psd.psd_m2_per_hz, rate_hz, a, b, noise,
+                                       d, loop.psd_extrapolation)["total"]
 
 
 def _grid(psd: ModalPSD, rate_hz: float, loop: LoopParams):

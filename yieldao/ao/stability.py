@@ -26,7 +26,8 @@ Two complementary tests are applied to every candidate controller:
    this gives ``z^2 - z + g = 0``, stable for ``0 < g < 1`` with the marginal poles at
    ``e^{+-i pi/3}`` (again f = 1/(6T)); the hybrid model's ``pi^2 / 9 ~ 1.097`` is larger
    because it ignores the aliasing of the WFS/DAC sinc. Both checks are required, so the
-   stricter one wins; with the default margins (GM >= 2.5, PM >= 45 deg) the margins bind.
+   stricter one wins; with the package's margins (GM >= 2.5, PM >= 45 deg, an option; the
+   default is the paper's stability-only constraint) the margins bind.
 """
 from __future__ import annotations
 
@@ -36,8 +37,14 @@ from functools import lru_cache
 import numpy as np
 
 from .._jit import array, compiled, scalar
+from ..defaults import LoopParams
 from ..errors import InputError, UnstableControllerError, check_finite, check_positive
 from .transfer import _plant, _zpowers, open_loop
+
+#: The default minimum margins of the functions below: ``LoopParams``'s (the paper's
+#: closed-loop stability; the package's margins are ``defaults.STABILITY_MARGINS``).
+_DEFAULT_GM = LoopParams.min_gain_margin
+_DEFAULT_PM = LoopParams.min_phase_margin_deg
 
 __all__ = ["margins_from_response", "loop_margins", "closed_loop_poles", "is_stable",
            "StabilityReport", "check_controller", "require_stable", "margin_grid",
@@ -203,8 +210,9 @@ class StabilityReport:
                 & (self.phase_margin_deg >= self.min_phase_margin_deg))
 
 
-def check_controller(period_s, a, b, delay_frames: float = 1.0, min_gain_margin: float = 2.5,
-                     min_phase_margin_deg: float = 45.0) -> StabilityReport:
+def check_controller(period_s, a, b, delay_frames: float = 1.0,
+                     min_gain_margin: float = _DEFAULT_GM,
+                     min_phase_margin_deg: float = _DEFAULT_PM) -> StabilityReport:
     """Stability report of controllers ``(a, b)`` (both tests of the module notes).
 
     An open loop (all ``a = 0``) is stable with infinite margins.
@@ -401,8 +409,9 @@ def _margins_kernel(a, b, zr, zi, plant_re, plant_im, min_gain_margin, min_phase
 KERNELS = (_schur_cohn_kernel, _margins_kernel)
 
 
-def acceptable(period_s, a, b, delay_frames: float = 1.0, min_gain_margin: float = 2.5,
-               min_phase_margin_deg: float = 45.0, n_freq: int = 256) -> np.ndarray:
+def acceptable(period_s, a, b, delay_frames: float = 1.0,
+               min_gain_margin: float = _DEFAULT_GM,
+               min_phase_margin_deg: float = _DEFAULT_PM, n_freq: int = 256) -> np.ndarray:
     """Boolean mask of :attr:`StabilityReport.acceptable` (:func:`check_controller`), fast.
 
     The sampled-data pole test is a compiled Schur-Cohn recursion
@@ -433,8 +442,9 @@ def acceptable(period_s, a, b, delay_frames: float = 1.0, min_gain_margin: float
     return ok
 
 
-def require_stable(period_s, a, b, delay_frames: float = 1.0, min_gain_margin: float = 2.5,
-                   min_phase_margin_deg: float = 45.0) -> StabilityReport:
+def require_stable(period_s, a, b, delay_frames: float = 1.0,
+                   min_gain_margin: float = _DEFAULT_GM,
+                   min_phase_margin_deg: float = _DEFAULT_PM) -> StabilityReport:
     """Like :func:`check_controller` but raise :class:`UnstableControllerError` when any
     controller is unstable or below the margins (a user-given controller is never used
     silently)."""

@@ -37,7 +37,7 @@ from ..ao.rates import NOISE_MODELS, rate_crossover
 from ..ao.transfer import rejection
 from ..ao.wfs import pixel_flux_ph_s, pupil_pixel_count
 from ..contrast.products import map_from_arrays, map_to_arrays
-from ..defaults import CONTROLLED_MODES, PM, Config
+from ..defaults import CONTROLLED_MODES, PM, STABILITY_MARGINS, Config
 from ..errors import InputError
 from ..wavefront import band_variance_fraction, modes_table
 from ..wavefront import products as wavefront_products
@@ -57,7 +57,8 @@ from .report import write_report
 from .residuals import cached_residuals
 from .results import (AOSummary, ContrastSummary, DemoResults, RateCrossover, SensorComparison,
                       ValidationSummary, WavefrontSummary, YieldSummary)
-from .scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask, figure12_scenarios,
+from .scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask, compute_contrast,
+                       figure12_scenarios,
                        figure13_scenarios, predictive_design_for, scenario_sensitivity,
                        scenario_sweep_compute)
 from .sensors import wfs_for
@@ -585,6 +586,28 @@ CONVENTION_STEPS = (
 )
 
 
+#: Guide-star magnitudes of the margins option's yields (LGS) and residuals.
+MARGIN_MAGNITUDES = (-4.0, 0.0)
+
+
+def margins_option(cfg: Config, s: DemoSettings, mags: tuple, c_open, params, floors,
+                   cache: str):
+    """Series C with predictive control under the package's stability margins (gain
+    margin >= 2.5, phase margin >= 45 deg; ``defaults.STABILITY_MARGINS``) instead of the
+    paper's stability-only constraint: its residual RMS at :data:`MARGIN_MAGNITUDES` [pm]
+    and its yield tables (stable, LGS, no AO). The report shows it beside the default."""
+    loop = dataclasses.replace(cfg.loop, min_gain_margin=STABILITY_MARGINS[0],
+                               min_phase_margin_deg=STABILITY_MARGINS[1])
+    cfg_m = dataclasses.replace(cfg, loop=loop)
+    cmap = compute_contrast(ContrastScenario("C", "predictive", PAPER_RATES_HZ, WFS_NPIX,
+                                             mags, seed=s.seed), cfg_m, cache_dir=cache)
+    idx = [int(np.argmin(np.abs(cmap.magnitudes - m))) for m in MARGIN_MAGNITUDES]
+    sigma = {m: float(cmap.residual_rms_m[i] / PM) for m, i in zip(MARGIN_MAGNITUDES, idx)}
+    summ, alloc = run_yields_cached(cmap, c_open, params, floors, np.array(MARGIN_MAGNITUDES),
+                                    ("stable", "lgs", "no-ao"), cache)
+    return sigma, summ, alloc
+
+
 class _Joined:
     """The (summary, allocations) of several :func:`run_yields_cached` futures, one per
     floor fraction, concatenated in their order (a future's ``result()``)."""
@@ -627,10 +650,14 @@ def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None 
                                       sgrid, ("stable", "lgs", "no-ao"), cache)
     if s.convention_planets_per_star > 0:
         cparams = dataclasses.replace(params, n_planets_per_star=s.convention_planets_per_star)
+        lgs = np.array(MARGIN_MAGNITUDES)
         for name, change in CONVENTION_STEPS:
             runs[f"convention: {name}"] = submit(
                 run_yields_cached, c_pred, c_open, dataclasses.replace(cparams, **change),
-                floors, np.zeros(0), ("stable", "no-ao"), cache)
+                floors, lgs, ("stable", "lgs", "no-ao"), cache)
+        # the AO option beside the paper's constraints: the package's stability margins
+        runs["margins"] = submit(margins_option, cfg, s, tuple(map(float, c_pred.magnitudes)),
+                                 c_open, cparams, floors, cache)
     if s.compare_series_yields:
         for series in ("A", "B", "C"):
             if series == "C" and np.isclose(grid[:, None], COMPARISON_MAGNITUDES).any(0).all():
@@ -715,12 +742,27 @@ def _convention_table(runs: dict, floors) -> pd.DataFrame | None:
         sm, _ = fut.result()
         row = {"convention": name, "change": ", ".join(
             f"{k} = {v}" for k, v in change.items() if k != "allow_map_mismatch") or "-"}
-        for f in floors:
-            sel = sm[sm.floor_fraction == f]
-            row[f"stable_f{f:g}"] = float(sel[sel.scenario == "stable"].yield_eecs.iloc[0])
-            row[f"noao_rel_f{f:g}"] = float(sel[sel.scenario == "no-ao"].relative_yield.iloc[0])
-        rows.append(row)
+        rows.append(_convention_row(row, sm, floors))
+    fut = runs.get("margins")
+    if fut is not None:
+        sigma, sm, _ = fut.result()
+        row = {"convention": "AO with the package's stability margins",
+               "change": f"loop.min_gain_margin = {STABILITY_MARGINS[0]:g}, "
+                         f"loop.min_phase_margin_deg = {STABILITY_MARGINS[1]:g}"}
+        row.update({f"C_sigma_V{m:g}_pm": v for m, v in sigma.items()})
+        rows.append(_convention_row(row, sm, floors))
     return pd.DataFrame(rows)
+
+
+def _convention_row(row: dict, sm: pd.DataFrame, floors) -> dict:
+    for f in floors:
+        sel = sm[sm.floor_fraction == f]
+        row[f"stable_f{f:g}"] = float(sel[sel.scenario == "stable"].yield_eecs.iloc[0])
+        row[f"noao_rel_f{f:g}"] = float(sel[sel.scenario == "no-ao"].relative_yield.iloc[0])
+        lg = sel[sel.scenario == "lgs"]
+        for m, rel in zip(lg.lgs_magnitude, lg.relative_yield):
+            row[f"lgs_{m:g}_rel_f{f:g}"] = float(rel)
+    return row
 
 
 def _yield_summary(summ: pd.DataFrame, floors, survey_model: str) -> YieldSummary:
@@ -870,7 +912,8 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         stages.close()
         blas.restore_original_limits()
     conv = None if yconv is None else {
-        r["convention"]: {k: float(v) for k, v in r.items() if k not in ("convention", "change")}
+        r["convention"]: {k: float(v) for k, v in r.items()
+                          if k not in ("convention", "change") and v == v}   # not NaN
         for r in yconv.to_dict("records")}
     results = DemoResults(wavefront, ao, tuple(map(float, mags)), rates, sensors, contrast,
                           yields, single, validation, dataclasses.asdict(settings),

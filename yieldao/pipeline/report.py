@@ -9,7 +9,7 @@ from .. import __version__
 from .._io import atomic_path
 from ..ao.rates import NOISE_MODELS
 from ..coronagraph.apodizer import default_apodizer_record
-from ..defaults import table1_dynamic_contrast, table1_rows
+from ..defaults import STABILITY_MARGINS, table1_dynamic_contrast, table1_rows
 from .paper import CLAIMS, PAPER, check_claim, tolerance_text
 from .results import DemoResults, YieldSummary
 
@@ -231,20 +231,28 @@ def _convention_lines(res: DemoResults, yconv) -> list:
     n = res.settings.get("convention_planets_per_star")
     base = yconv.iloc[0]
     lines = ["", "### Why the yields differ from the paper (measured)", "",
-             f"Each row switches one convention from the package defaults (stable telescope "
-             f"and no AO, series C; {n} EECs per star, the defaults re-run at that size for a "
+             f"Each row switches one convention from the package defaults (stable telescope, "
+             f"no AO and LGS V = -4, series C; {n} EECs per star, the defaults re-run at that "
+             f"size for a "
              f"like-for-like comparison; `yields/conventions_stable_noao.csv`; the cumulative "
              f"ladder with the detector and overhead upper cases is "
              f"`studies/yield_ladder.py`).", "",
              "| convention | change | stable 1/2 | stable 1/10 | ratio 1/10 over 1/2 | "
-             "no AO 1/2 | no AO 1/10 |", "|---|---|---|---|---|---|---|"]
+             "no AO 1/2 | no AO 1/10 | LGS -4 1/2 | LGS -4 1/10 |",
+             "|---|---|---|---|---|---|---|---|---|"]
+
+    def cell(r, key):
+        v = r.get(key)
+        return "—" if v is None or v != v else f"{v:.3f}"
     for _, r in yconv.iterrows():
         lines.append(f"| {r.convention} | {r.change} | {r['stable_f0.5']:.1f} | "
                      f"{r['stable_f0.1']:.1f} | {r['stable_f0.1'] / r['stable_f0.5']:.3f} | "
-                     f"{r['noao_rel_f0.5']:.3f} | {r['noao_rel_f0.1']:.3f} |")
+                     f"{r['noao_rel_f0.5']:.3f} | {r['noao_rel_f0.1']:.3f} | "
+                     f"{cell(r, 'lgs_-4_rel_f0.5')} | {cell(r, 'lgs_-4_rel_f0.1')} |")
     p5, p1 = PAPER["stable_yield_f0.5"][0], PAPER["stable_yield_f0.1"][0]
     lines.append(f"| paper | | {p5} | {p1} | {p1 / p5:.3f} | "
-                 f"{PAPER['noao_rel_f0.5'][0]} | {PAPER['noao_rel_f0.1'][0]} |")
+                 f"{PAPER['noao_rel_f0.5'][0]} | {PAPER['noao_rel_f0.1'][0]} | "
+                 f">= {PAPER['lgs_m4_rel'][0]} | >= {PAPER['lgs_m4_rel'][0]} |")
     rel = {r.convention: r for _, r in yconv.iterrows()}
     single = rel.get("single-visit completeness")
     char = rel.get("count characterisable EECs only")
@@ -273,6 +281,19 @@ def _convention_lines(res: DemoResults, yconv) -> list:
                 "the pair: the relative loss is set by the open-loop contrast of series C "
                 "through this coronagraph (its synthetic modes and their sensitivities are "
                 "stand-ins for the paper's), against which the floor and the survey act.")
+    marg = rel.get("AO with the package's stability margins")
+    if marg is not None:
+        c = res.contrast
+        text.append(f"* **AO constraints**: the default is the paper's (coefficient box and "
+                    f"closed-loop stability, section 4.1.2), each controller scored with the "
+                    f"exact sampled-data model too (`loop.exact_check_tolerance`). With the "
+                    f"package's margins (GM >= {STABILITY_MARGINS[0]:g}, PM >= "
+                    f"{STABILITY_MARGINS[1]:g} deg) C predictive gives "
+                    f"{marg['C_sigma_V-4_pm']:.1f} / {marg['C_sigma_V0_pm']:.1f} pm at V = -4 "
+                    f"/ 0 (default {_fmt(c.C_sigma_Vm4_pm)} / {_fmt(c.C_pred_sigma_V0_pm)} pm; "
+                    f"paper 10 / 30) and LGS V = -4 relative yields "
+                    f"{marg['lgs_-4_rel_f0.5']:.3f} / {marg['lgs_-4_rel_f0.1']:.3f} (default "
+                    f"{base['lgs_-4_rel_f0.5']:.3f} / {base['lgs_-4_rel_f0.1']:.3f}, same size).")
     y = res.yields
     if y.ngs_paper_sample_rel is not None and y.ngs_weighted_rel is not None:
         text.append(f"* **NGS weighted** (paper {PAPER['ngs_weighted_f0.5'][0]} / "
@@ -528,9 +549,10 @@ def _v5_sentence(c) -> str:
             f"{_fmt(gain(c.C_V5_128px_100Hz))}); at 64 px, best rate, predictive "
             f"{_fmt(c.C_pred_contrast_V5)} (gain {_fmt(gain(c.C_pred_contrast_V5))}) and the "
             f"bound {_fmt(c.C_bound_contrast_V5)} (gain {_fmt(gain(c.C_bound_contrast_V5))})"
-            + (" -- the bound reaches the paper's gain, so the gap is the p = q = 2 "
-               "controller under the margins (`studies/predictive_vs_bound.py`), not the "
-               "disturbance or the sensor." if (gain(c.C_bound_contrast_V5) or 0) >= t1 / paper
+            + (" -- the bound reaches the paper's gain, so the gap is the p = q = 2 form "
+               "of the controller (it persists under the paper's constraints, without the "
+               "margins; `studies/predictive_vs_bound.py`), not the disturbance or the "
+               "sensor." if (gain(c.C_bound_contrast_V5) or 0) >= t1 / paper
                else " -- even the bound's gain is below the paper's: no linear controller on "
                "these PSDs with this WFS noise reaches the paper's number."))
 

@@ -132,7 +132,8 @@ class CompletenessCurves:
     floor_fraction: float
     label: str = ""
     metadata: dict = field(default_factory=dict)
-    #: Dynamic completeness (:func:`yieldao.yields.revisits.dynamic_completeness_curves`): each star's options
+    #: Dynamic completeness (:func:`yieldao.yields.revisits.dynamic_completeness_curves`):
+    #: each star's options
     #: (number of visits, delay between them, exposure per visit) along the second axis,
     #: sorted by cost; None for the single-visit curves, whose options are ``time_grid_s``
     #: with ``n_visits`` visits.

@@ -38,7 +38,8 @@ EXOZODI_DISTANCES = ("orbit", "projected")
 NOISE_FLOOR_REFERENCES = ("planet-core", "stellar-leakage")
 COUNT_RULES = ("detected", "characterisable")
 
-__all__ = ["SURVEY_MODELS", "EXOZODI_DISTANCES", "NOISE_FLOOR_REFERENCES", "COUNT_RULES", "Band", "detection_band", "characterisation_band", "exposure_time_s",
+__all__ = ["SURVEY_MODELS", "EXOZODI_DISTANCES", "NOISE_FLOOR_REFERENCES", "COUNT_RULES",
+           "Band", "detection_band", "characterisation_band", "exposure_time_s",
            "photon_color_factor", "star_photon_flux", "count_rates", "count_rate_terms",
            "CountRateTerms", "exozodi_factor", "validate_params"]
 
