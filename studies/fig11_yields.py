@@ -18,5 +18,6 @@ if single is not None:
     print(json.dumps(single.to_dict(prefix="single_visit_"), indent=1))
 if comparison is not None:
     print(comparison.to_string(index=False))
-if conventions is not None:
-    print(conventions.to_string(index=False))
+for table in conventions:       # the conventions and the better-control tables
+    if table is not None:
+        print(table.to_string(index=False))

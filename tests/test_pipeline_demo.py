@@ -15,7 +15,8 @@ EXPECTED_FILES = [
     "contrast/fig13_random_segments.png", "fig11_relative_yield_vs_lgs_magnitude.png",
     "yields/summary_C_predictive.csv", "yields/ngs_weighting_table.csv",
     "yields/catalogue_yield_table.csv", "yields/conventions_stable_noao.csv",
-    "yields/summary_C_predictive_single_visit.csv"]
+    "yields/summary_C_predictive_single_visit.csv", "yields/better_control_C.csv",
+    "fig_better_control_C.png"]
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +49,13 @@ def test_reduced_demo_writes_every_table_figure_and_the_report(reduced_run):
     assert conv["count characterisable EECs only"]["stable_f0.5"] < base["stable_f0.5"]
     assert conv["single-visit completeness"]["stable_f0.5"] < base["stable_f0.5"]
     assert saved["conventions"] == conv
+    # issue 27: what better control buys; the bound is the best any linear controller does
+    assert "### What better control buys" in report
+    import pandas as pd
+    ctrl = pd.read_csv(out / "yields/better_control_C.csv").set_index("controller")
+    assert list(ctrl.index) == ["predictive p = q = 2", "LQG", "bound (best linear)"]
+    bound, pred = ctrl.loc["bound (best linear)"], ctrl.loc["predictive p = q = 2"]
+    assert bound["sigma_V0_pm"] <= pred["sigma_V0_pm"] * 1.001
 
 
 def test_reduced_demo_follows_the_papers_pattern(reduced_run):

@@ -49,7 +49,7 @@ from ..yields import completeness as yields_completeness
 from ..yields import optimizer as yields_optimizer
 from ..yields import population as yields_population
 from ..yields import revisits as yields_revisits
-from ..yields.plots import plot_relative_yield, plot_targets
+from ..yields.plots import plot_controller_yields, plot_relative_yield, plot_targets
 from ..yields.scenarios import allocation_table, prepare, run_scenarios, summary_table
 from .contrast_outputs import write_contrast_outputs
 from .paper import PAPER
@@ -608,6 +608,46 @@ def margins_option(cfg: Config, s: DemoSettings, mags: tuple, c_open, params, fl
     return sigma, summ, alloc
 
 
+def better_control(cfg: Config, s: DemoSettings, c_pred, c_bound, c_open, params, floors,
+                   grid, cache: str) -> dict:
+    """Series C under three controllers, beyond the paper: the paper's p = q = 2
+    predictive, the Kalman (LQG) controller of :mod:`yieldao.ao.lqg` and the minimum
+    residual of any causal linear controller (the bound, :mod:`yieldao.ao.bound`; a
+    reference, not a controller). Returns controller -> (map, yield summary of stable,
+    LGS over ``grid``, no AO and NGS weighted): is a better controller worth building?"""
+    c_lqg = compute_contrast(ContrastScenario("C", "lqg", PAPER_RATES_HZ, WFS_NPIX,
+                                              tuple(map(float, c_pred.magnitudes)),
+                                              seed=s.seed), cfg, cache_dir=cache)
+    out = {}
+    for name, cmap in (("predictive p = q = 2", c_pred), ("LQG", c_lqg),
+                       ("bound (best linear)", c_bound)):
+        summ, _ = run_yields_cached(cmap, c_open, params, floors, grid,
+                                    ("stable", "lgs", "no-ao", "ngs-weighted"), cache)
+        out[name] = (cmap, summ)
+    return out
+
+
+def _control_table(results: dict, floors) -> pd.DataFrame:
+    """One row per controller of :func:`better_control`: C residual and dark-hole contrast
+    at V = -4 and 0, LGS -4 / 0 and NGS-weighted relative yields per floor."""
+    rows = []
+    for name, (cmap, summ) in results.items():
+        row = {"controller": name}
+        for m in MARGIN_MAGNITUDES:
+            i = int(np.argmin(np.abs(cmap.magnitudes - m)))
+            row[f"sigma_V{m:g}_pm"] = float(cmap.residual_rms_m[i] / PM)
+            row[f"contrast_V{m:g}"] = float(cmap.dark_hole_mean[i])
+        for f in floors:
+            sel = summ[summ.floor_fraction == f]
+            for m in MARGIN_MAGNITUDES:
+                lg = sel[(sel.scenario == "lgs") & np.isclose(sel.lgs_magnitude, m)]
+                row[f"lgs_{m:g}_rel_f{f:g}"] = float(lg.relative_yield.iloc[0])
+            row[f"ngs_weighted_rel_f{f:g}"] = float(
+                sel[sel.scenario == "ngs-weighted"].relative_yield.iloc[0])
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 class _Joined:
     """The (summary, allocations) of several :func:`run_yields_cached` futures, one per
     floor fraction, concatenated in their order (a future's ``result()``)."""
@@ -627,10 +667,13 @@ COMPARISON_MAGNITUDES = (-4.0, 0.0, 5.0, 10.0)
 
 def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None = None) -> dict:
     """Start the demo's yield optimisations (each a :func:`run_yields_cached`, submitted
-    to ``jobs``): "default" (C predictive, every scenario, the default survey model),
-    "single-visit" (the same map with single-visit completeness, the lower case: stable,
-    no AO, LGS V = -4 and 0) and one per series for the A/B/C comparison. Returns name ->
-    future of (summary, allocations)."""
+    to ``jobs``, longest chains first): "better-control" (:func:`better_control`),
+    "margins" (:func:`margins_option`), "default" (C predictive, every scenario, the
+    default survey model; one job per floor), "single-visit" (the same map with
+    single-visit completeness, the lower case: stable, no AO, LGS V = -4 and 0), one per
+    :data:`CONVENTION_STEPS` ("convention: NAME") and one per series for the A/B/C
+    comparison. Returns name -> future of its result ((summary, allocations) for the
+    :func:`run_yields_cached` runs)."""
     submit = (jobs or _Jobs(None, None)).submit
     params = dataclasses.replace(cfg.yields, n_planets_per_star=s.n_planets_per_star)
     floors = tuple(cfg.yields.noise_floor_fractions)
@@ -638,6 +681,17 @@ def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None 
     c_open = _paper(by, "C", "open")
     grid = _yield_grid(c_pred, s.yield_magnitude_step)
     runs = {}
+    if s.convention_planets_per_star > 0:
+        cparams = dataclasses.replace(params, n_planets_per_star=s.convention_planets_per_star)
+        # what better control buys (beyond the paper): the bound and LQG beside p = q = 2;
+        # the longest chain (an LQG contrast map, then three yield runs), submitted first
+        # (its LGS sweep every other magnitude of the demo's grid)
+        runs["better-control"] = submit(better_control, cfg, s, c_pred,
+                                        _paper(by, "C", "bound"), c_open, cparams, floors,
+                                        grid[::2], cache)
+        # the AO option beside the paper's constraints: the package's stability margins
+        runs["margins"] = submit(margins_option, cfg, s, tuple(map(float, c_pred.magnitudes)),
+                                 c_open, cparams, floors, cache)
     # one job per floor fraction (the longest runs, split so that the pool's workers
     # share them; the pruning at each job's floor is exact, so the numbers are the same)
     runs["default"] = _Joined([submit(run_yields_cached, c_pred, c_open, params, (f,), grid,
@@ -649,22 +703,18 @@ def yield_runs(cfg: Config, s: DemoSettings, by, cache: str, jobs: _Jobs | None 
         runs["single-visit"] = submit(run_yields_cached, c_pred, c_open, sparams, floors,
                                       sgrid, ("stable", "lgs", "no-ao"), cache)
     if s.convention_planets_per_star > 0:
-        cparams = dataclasses.replace(params, n_planets_per_star=s.convention_planets_per_star)
         lgs = np.array(MARGIN_MAGNITUDES)
         for name, change in CONVENTION_STEPS:
             runs[f"convention: {name}"] = submit(
                 run_yields_cached, c_pred, c_open, dataclasses.replace(cparams, **change),
                 floors, lgs, ("stable", "lgs", "no-ao"), cache)
-        # the AO option beside the paper's constraints: the package's stability margins
-        runs["margins"] = submit(margins_option, cfg, s, tuple(map(float, c_pred.magnitudes)),
-                                 c_open, cparams, floors, cache)
     if s.compare_series_yields:
+        # at the conventions' size (relative yields; the same planets for every series)
+        aparams = dataclasses.replace(params, n_planets_per_star=s.convention_planets_per_star
+                                      or s.n_planets_per_star)
         for series in ("A", "B", "C"):
-            if series == "C" and np.isclose(grid[:, None], COMPARISON_MAGNITUDES).any(0).all():
-                runs[series] = runs["default"]   # the same run: its rows at those magnitudes
-                continue
             runs[series] = submit(run_yields_cached, _paper(by, series, "predictive"),
-                                  _paper(by, series, "open"), params, floors,
+                                  _paper(by, series, "open"), aparams, floors,
                                   np.array(COMPARISON_MAGNITUDES),
                                   ("stable", "lgs", "no-ao", "ngs"), cache)
     return runs
@@ -728,6 +778,15 @@ def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str,
     conventions = _convention_table(runs, floors)
     if conventions is not None:
         _csv(conventions, ydir / "conventions_stable_noao.csv")
+    if "better-control" in runs:
+        ctrl = runs["better-control"].result()
+        control = _control_table(ctrl, floors)
+        _csv(control, ydir / "better_control_C.csv")
+        plot_controller_yields({k: v[1] for k, v in ctrl.items()},
+                               out / "fig_better_control_C.png")
+        conventions = (conventions, control)
+    else:
+        conventions = (conventions, None)
     return summ, summary, single, comparison, conventions
 
 
@@ -911,6 +970,7 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         jobs.close(failed)
         stages.close()
         blas.restore_original_limits()
+    yconv, ycontrol = yconv
     conv = None if yconv is None else {
         r["convention"]: {k: float(v) for k, v in r.items()
                           if k not in ("convention", "change") and v == v}   # not NaN
@@ -920,5 +980,5 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
                           time.perf_counter() - t_start, dict(stages.times), conv)
     with atomic_path(out / "results.json") as tmp:
         Path(tmp).write_text(json.dumps(results.to_dict(), indent=2, default=float))
-    write_report(out, results, table1, comparison, ycomp, config, yconv)
+    write_report(out, results, table1, comparison, ycomp, config, yconv, ycontrol)
     return results

@@ -77,7 +77,7 @@ def _apodizer_text(c) -> str:
 
 
 def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config,
-                 yconv=None) -> Path:
+                 yconv=None, ycontrol=None) -> Path:
     """Write ``out/report.md`` from the demo's results and tables."""
     s = res.settings
     w, ao, c, y = res.wavefront, res.ao, res.contrast, res.yields
@@ -191,8 +191,10 @@ def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config,
                   "|---|---|---|---|"] + _yield_rows(v)
     if ycomp is not None:
         cols = [c for c in ycomp.columns if c.startswith("lgs_")]
+        n_ab = res.settings.get("convention_planets_per_star") or res.settings.get(
+            "n_planets_per_star")
         lines += ["", "Relative yields of A/B/C with predictive control "
-                  "(`yields/comparison_ABC_yields.csv`):", "",
+                  f"({n_ab} EECs per star; `yields/comparison_ABC_yields.csv`):", "",
                   "| series | floor | stable EECs | no AO | NGS | " + " | ".join(
                       c.replace("_rel", "").replace("lgs_", "LGS ") for c in cols) + " |",
                   "|---|---|---|---|---|" + "---|" * len(cols)]
@@ -201,6 +203,7 @@ def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config,
                          f"{r.no_ao_rel:.3f} | {r.ngs_rel:.3f} | "
                          + " | ".join(f"{r[c]:.3f}" for c in cols) + " |")
     lines += _convention_lines(res, yconv)
+    lines += _control_lines(ycontrol)
     lines += claims_section(res, config)
     lines += ["", "## Why the numbers differ from the paper", "",
               "* The LM series are not public: the synthetic series reproduce Table 1's RMS and "
@@ -308,6 +311,34 @@ def _convention_lines(res: DemoResults, yconv) -> list:
                 "Table 2 geometry has no usable 20 % design here; a higher throughput raises "
                 "every stable yield.")
     return lines + [""] + text
+
+
+def _control_lines(ctrl) -> list:
+    """What better control buys (beyond the paper): series C under the p = q = 2
+    predictive controller, LQG and the bound (:func:`yieldao.pipeline.demo.better_control`)."""
+    if ctrl is None or ctrl.empty:
+        return []
+    lines = ["", "### What better control buys (series C, beyond the paper)", "",
+             "![better control](fig_better_control_C.png)", "",
+             "The paper's controller (p = q = 2 predictive), the Kalman controller (LQG, "
+             "`yieldao.ao.lqg`) and the minimum residual of any causal linear controller "
+             "(bound, exact sampled-data model; a reference, not a controller), each through "
+             "the same coronagraph and survey (`yields/better_control_C.csv`; the "
+             "conventions table's size).", "",
+             "| controller | sigma V = -4 / 0 [pm] | contrast V = -4 / 0 | LGS -4 (1/2, 1/10) "
+             "| LGS 0 (1/2, 1/10) | NGS weighted (1/2, 1/10) |", "|---|---|---|---|---|---|"]
+    for _, r in ctrl.iterrows():
+        lines.append(f"| {r.controller} | {r['sigma_V-4_pm']:.1f} / {r['sigma_V0_pm']:.1f} | "
+                     f"{r['contrast_V-4']:.3g} / {r['contrast_V0']:.3g} | "
+                     f"{r['lgs_-4_rel_f0.5']:.3f}, {r['lgs_-4_rel_f0.1']:.3f} | "
+                     f"{r['lgs_0_rel_f0.5']:.3f}, {r['lgs_0_rel_f0.1']:.3f} | "
+                     f"{r['ngs_weighted_rel_f0.5']:.3f}, {r['ngs_weighted_rel_f0.1']:.3f} |")
+    first, best = ctrl.iloc[0], ctrl.iloc[-1]
+    lines += ["", f"The best any linear controller can do lifts the NGS-weighted yield from "
+              f"{first['ngs_weighted_rel_f0.1']:.3f} to {best['ngs_weighted_rel_f0.1']:.3f} "
+              f"(floor 1/10) and LGS V = 0 from {first['lgs_0_rel_f0.1']:.3f} to "
+              f"{best['lgs_0_rel_f0.1']:.3f}: the headroom a better controller can buy."]
+    return lines
 
 
 def _survey_sentence(y: YieldSummary, config) -> str:

@@ -13,7 +13,8 @@ import numpy as np
 
 from .._plotting import cached_figure, legend_outside, pyplot, save_figure
 
-__all__ = ["plot_relative_yield", "plot_targets", "EmptyFigureWarning"]
+__all__ = ["plot_relative_yield", "plot_targets", "plot_controller_yields",
+           "EmptyFigureWarning"]
 
 #: Colour per scenario (Fig. 11): LGS curve and the horizontal reference levels.
 _SCENARIO_STYLE = {"lgs": ("k", "lgs: AO on a guide star of magnitude V"),
@@ -135,6 +136,46 @@ def plot_targets(allocations, path, scenarios=("stable", "ngs")) -> Path | None:
             ax.grid(alpha=0.3)
     axes[0, 0].invert_yaxis()                       # shared: brighter stars at the top
     fig.colorbar(sc, ax=axes, label="total observing time [days]", shrink=0.9)
+    path = save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+@cached_figure(returns_path=True)
+def plot_controller_yields(summaries, path) -> Path | None:
+    """Relative EEC yield vs LGS magnitude of one series under several controllers
+    (``summaries``: controller name -> scenario summary table), one colour per controller
+    and one line style per floor fraction: what a better controller buys. Returns the
+    path, or None (with an :class:`EmptyFigureWarning`) without LGS rows."""
+    rows = {k: s[s["scenario"] == "lgs"] for k, s in summaries.items()}
+    rows = {k: s for k, s in rows.items() if len(s)}
+    if not rows:
+        return _skip(path, "no lgs scenario in the controller summaries")
+    plt = pyplot()
+    from matplotlib.lines import Line2D
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    colours = ("k", "tab:orange", "tab:purple", "tab:cyan", "tab:olive")
+    floors = sorted({f for s in rows.values() for f in s["floor_fraction"].unique()},
+                    reverse=True)
+    values = []
+    for colour, (name, s) in zip(colours, rows.items()):
+        for (ls, marker), f in zip(_FLOOR_STYLES, floors):
+            lg = s[s["floor_fraction"] == f].sort_values("lgs_magnitude")
+            ax.plot(lg["lgs_magnitude"], 100 * lg["relative_yield"], ls=ls, marker=marker,
+                    color=colour, ms=3.0, lw=1.3)
+            values.extend(100 * lg["relative_yield"].to_numpy())
+    legend_outside(ax, [Line2D([], [], color=c, lw=1.4) for c in colours[:len(rows)]],
+                   list(rows), title="controller (colour)")
+    legend_outside(ax, [Line2D([], [], color="0.3", ls=ls, marker=mk, ms=3.0, lw=1.2)
+                        for (ls, mk), _ in zip(_FLOOR_STYLES, floors)],
+                   [f"{f:g} x raw contrast" for f in floors], y=0.5,
+                   title="noise floor (line style)", handlelength=3.0)
+    ax.set_ylim(*_fitted_ylim(values))
+    ax.set_xlabel("LGS (guide-star) V magnitude")
+    ax.set_ylabel("EEC yield relative to a stable telescope [%]")
+    ax.set_title("What better control buys (series C)", fontsize=10)
+    ax.grid(alpha=0.3)
     path = save_figure(fig, path)
     plt.close(fig)
     return path
