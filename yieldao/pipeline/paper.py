@@ -49,7 +49,13 @@ PAPER.update({
                                            "for V < 8"),
     "C_sigma_Vm4_pm": (10.0, "abstract: 100 pm -> 10 pm RMS with an LGS of V = -4"),
     "C_pred_contrast_Vm4": (1e-10, "section 4.2: 1e-10 in the 100 pm scenario with an LGS"),
-    "C_best_rate_faint": (100.0, "section 4.4.1: 100 Hz best for NGS with V >= 3"),
+    "C_best_rate_faint": (100.0, "section 4.4.1: 100 Hz best for NGS with V >= 3 (a "
+                                 "conflict inside the paper: its eq. 32 makes photon noise "
+                                 "independent of T)"),
+    "rate_crossover_V_photon+RON": (3.0, "section 4.4.1: 1 kHz best only for V < 3 (the "
+                                         "package's noise, photon + read noise)"),
+    "rate_crossover_V_1/T": (3.0, "section 4.4.1: 1 kHz best only for V < 3 (read: noise PSD "
+                                  "proportional to 1/T)"),
     "C_pred_contrast_V0": (1e-10, "section 4.4.1: 0 < V <= 3 remains > 1e-10"),
     "ron_ratio_V11": (0.06, "section 4.4.1: sigma_RON^2 / (F T) at V = 11, 128 px, 10 ms"),
     "ron_limited_above_V": (14.0, "section 4.4.1: read-noise limited above V = 14 (RON 1 e-)"),
@@ -80,6 +86,10 @@ CLAIMS = (
     ("C_pred_contrast_Vm4", "4.2 C predictive contrast with LGS V = -4", "le", 2.0),
     ("C_pred_contrast_V0", "4.4.1 C contrast at V = 0 stays above", "ge", 1.0),
     ("C_best_rate_faint", "4.4.1 C best loop rate for V >= 3 [Hz]", "eq", 0.0),
+    ("rate_crossover_V_photon+RON", "4.4.1 C: 1 kHz beats 100 Hz up to V (photon + RON)",
+     "abs", 1.0),
+    ("rate_crossover_V_1/T", "4.4.1 C: 1 kHz beats 100 Hz up to V (noise PSD ~ 1/T)", "abs",
+     1.0),
     ("C_V5_128px_100Hz", "4.4.1 C contrast at V = 5, 128 px, 100 Hz", "factor", 2.0),
     ("ron_ratio_V11", "4.4.1 sigma_RON^2/(F T), V = 11, 128 px, 10 ms", "rel", 0.25),
     ("ron_limited_above_V", "4.4.1 read-noise limited above V", "abs", 0.5),

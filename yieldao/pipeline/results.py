@@ -247,6 +247,8 @@ class DemoResults:
         if self.single_visit is not None:
             out.update(self.single_visit.to_dict(prefix="single_visit_"))
         out["rate_study_mags"] = list(self.rate_study_mags)
+        out.update({f"rate_crossover_V_{name}": r.crossover_V
+                    for name, r in self.rate_study.items()})
         out["rate_study"] = {name: {"crossover_V": r.crossover_V,
                                     "sigma_slow_pm": list(r.sigma_slow_pm),
                                     "sigma_fast_pm": list(r.sigma_fast_pm)}
