@@ -324,13 +324,19 @@ class SeriesParams:
     n_pixels: int = 128
     n_frames: int = 8000
     sample_rate_hz: float = 400.0
-    #: High-pass cut-off of the synthetic series [Hz]; 0 = none (default, the paper's
-    #: configuration). [P22] section 2.1 says dynamics below ~1 Hz are left to telescope
-    #: control but filters nothing: its Table 1 variances and its AO results are those of
-    #: the full series. A Butterworth high-pass applied *before* the Table 1 calibration
-    #: moves the whole power-law continuum above 1 Hz (B: 59-68 % of the variance sits
-    #: below 1 Hz without it) and doubles the servo error of C (issue 11); it stays as an
-    #: option (see :mod:`yieldao.wavefront.synthetic`).
+    #: High-pass cut-off of the synthetic series [Hz]; 0 = none (default). [P22] section
+    #: 2.1: "we ignore dynamic aberrations at temporal frequencies <~ 1 Hz because we
+    #: expect those to be mitigated ..." -- but its Table 1 variances and AO results are
+    #: those of its full series. A Butterworth high-pass applied *before* the Table 1
+    #: calibration moves the power-law continuum above 1 Hz. Measured
+    #: (studies/low_frequency_content.py, issue 27; B / C variance below 1 Hz 63 / 31 %
+    #: without, 18 / 8 % at order 2, 10 / 3 % at order 8): the high-pass brings B's
+    #: integrator claims near the paper's (halves sigma at V = -2 against -2.3; helps for
+    #: V < 3.5 against 1) and C at V = 0 to 28.8 pm (paper 30), but doubles C at V = -4
+    #: (20.7 pm against the paper's 10, on which its LGS yield claims rest) and moves B's
+    #: predictive claim from 8.5 to 5.5 (paper 8). No low-frequency content gives all of
+    #: them; the default keeps the series whole, the high-pass stays an option
+    #: (:mod:`yieldao.wavefront.synthetic`).
     highpass_hz: float = 0.0
     highpass_order: int = 2
     #: PCA modes kept per series (section 2.2)
