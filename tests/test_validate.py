@@ -122,3 +122,32 @@ def test_validate_cli_rejects_bad_controller(tmp_path, capsys):
     rc = main(["validate", "--controller", "pid", "--out", str(tmp_path), "--frames", "2000",
                "--set", "series.n_frames=400", "--set", "series.n_pixels=32"])
     assert rc == 2 and "controller" in capsys.readouterr().err
+
+
+def test_validate_drive_cube_runs_the_loop_on_the_cube_itself(tmp_path):
+    """``--drive cube`` (issue 27): the closed loop driven by the series' own PCA
+    coefficients, resampled to the loop rate, instead of Gaussian series drawn from the
+    PSDs the analytic model uses -- a check that shares no PSD estimate with it. Reduced
+    grid (CI): a 4 s series, 6 modes, no pupil-plane check."""
+    from yieldao.cli import main
+    rc = main(["validate", "--series", "B", "--drive", "cube", "--controller", "integrator",
+               "--mags=-4,5", "--realisations", "2", "--pupil-frames", "0",
+               "--truncation-frames", "0", "--set", "series.n_frames=1600",
+               "--set", "series.n_modes=12", "--out", str(tmp_path)])
+    assert rc == 0
+    v = pd.read_csv(tmp_path / "validation.csv")
+    assert len(v) == 2 * 8
+    # the cube's 1600 frames at 400 Hz last 4 s: 4000 loop frames at 1 kHz
+    assert np.all(np.isfinite(v.simulated_rms_pm)) and np.all(v.simulated_rms_pm > 0)
+    tot = (v.groupby("magnitude").simulated_rms_pm.apply(lambda x: (x ** 2).sum() ** 0.5)
+           / v.groupby("magnitude").analytic_rms_pm.apply(lambda x: (x ** 2).sum() ** 0.5))
+    assert np.all(np.abs(tot - 1) < 0.15), tot
+    from yieldao.ao.simulate import simulate_residuals
+    from yieldao.errors import InputError
+    with pytest.raises(InputError, match="drive_rate_hz"):
+        from yieldao.wavefront import generate_series, modal_psd, pca_decompose
+        from yieldao.ao import modal_residuals
+        basis = pca_decompose(generate_series("B", seed=0, n_frames=800, n_pixels=32), 3)
+        psd = modal_psd(basis)
+        res = modal_residuals(psd, [0.0], 1000.0)
+        simulate_residuals(psd, res, drive_m=basis.coefficients_m)

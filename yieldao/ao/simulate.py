@@ -451,8 +451,10 @@ def oversampling_for(rate_hz: float, f_max_hz: float, minimum: int = DEFAULT_OVE
 def simulate_residuals(psd, res, loop=None, *, n_frames: int = 40_000,
                        n_realisations: int = 4, oversampling: int | None = None,
                        seed: int = 0, amplitudes: str = "fixed", burn_in_frames: int = 500,
-                       psd_nperseg: int = 1 << 14, n_samples: int = 0) -> ResidualCheck:
-    """Simulate the loop of every magnitude of ``res`` on synthetic series of ``psd``.
+                       psd_nperseg: int = 1 << 14, n_samples: int = 0,
+                       drive_m=None, drive_rate_hz: float | None = None) -> ResidualCheck:
+    """Simulate the loop of every magnitude of ``res`` on synthetic series of ``psd``, or
+    on a given modal series (``drive_m``).
 
     Parameters
     ----------
@@ -478,6 +480,13 @@ def simulate_residuals(psd, res, loop=None, *, n_frames: int = 40_000,
         Also return ``r(t)`` of the first realisation at this many sub-samples evenly
         spaced over the run after the burn-in (``residual_samples_m``), e.g. the times of
         the OPD frames of a pupil-plane check.
+    drive_m : (n_modes, n_t) or None
+        Drive the loop with this modal series at ``drive_rate_hz`` (e.g. the cube's own
+        PCA coefficients, ``ModalBasis.coefficients_m``), resampled to the loop's
+        sub-samples (:func:`resample_series`), instead of Gaussian series synthesised from
+        ``psd``: a check that does not share the PSD estimate it checks (issue 27). The
+        run then lasts the series (``n_frames`` is ignored); every realisation sees the
+        same disturbance and its own measurement noise.
 
     Notes
     -----
@@ -495,6 +504,13 @@ def simulate_residuals(psd, res, loop=None, *, n_frames: int = 40_000,
     n_modes = psd.n_modes
     if res.residual_variance_m2.shape[1] != n_modes:
         raise InputError(f"res has {res.residual_variance_m2.shape[1]} modes, psd {n_modes}")
+    if drive_m is not None:
+        drive_m = check_finite("drive_m", np.atleast_2d(np.asarray(drive_m, float)))
+        if drive_m.shape[0] != n_modes:
+            raise InputError(f"drive_m has {drive_m.shape[0]} modes, psd {n_modes}")
+        if drive_rate_hz is None:
+            raise InputError("drive_m needs drive_rate_hz, its sample rate [Hz]")
+        check_positive("drive_rate_hz", drive_rate_hz)
     ss = np.random.SeedSequence(seed)
     sim = np.zeros((n_real, mags.size, n_modes))
     exact = np.zeros((mags.size, n_modes))
@@ -519,10 +535,19 @@ def simulate_residuals(psd, res, loop=None, *, n_frames: int = 40_000,
             exact[i] = sampled_data_residual(grid.freq_hz, grid.psd_m2_per_hz, rate, ai[None],
                                              bi[None], res.noise_psd_m2_per_hz[i][None],
                                              res.delay_frames)[0]
+        if drive_m is not None:
+            w_drive = resample_series(drive_m, drive_rate_hz, float(rate), m)
+            n_frames = w_drive.shape[1] // m
+            w_drive = w_drive[:, :n_frames * m]
+            if n_frames <= burn_in_frames + 100:
+                raise InputError(f"the drive series lasts {n_frames} loop frames at "
+                                 f"{rate:g} Hz: need more than the {burn_in_frames} burn-in "
+                                 "frames + 100")
         for r, child in enumerate(ss.spawn(n_real)):
             s_dist, s_noise = child.spawn(2)
-            w = synthesize_modal_series(grid.freq_hz, grid.psd_m2_per_hz, rate * m,
-                                        n_frames * m, seed=s_dist, amplitudes=amplitudes)
+            w = (w_drive if drive_m is not None else
+                 synthesize_modal_series(grid.freq_hz, grid.psd_m2_per_hz, rate * m,
+                                         n_frames * m, seed=s_dist, amplitudes=amplitudes))
             stats = frame_statistics(w, m, res.delay_frames)
             tiled = tuple(np.tile(x, (idx.size, 1)) for x in stats)
             nz = np.concatenate([measurement_noise(res.noise_psd_m2_per_hz[i], rate,

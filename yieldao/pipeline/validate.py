@@ -71,6 +71,10 @@ TRUNCATION_KEYS = ("full_mean", "static_mean", "dynamic_mean", "truncated_mean",
                    "n_frames", "n_modes")
 
 
+#: What can drive the simulated loop (``ValidationSettings.drive``).
+DRIVES = ("synthetic", "cube")
+
+
 @dataclass(frozen=True)
 class ValidationSettings:
     """Sizes of a validation run (defaults: the issue's full size)."""
@@ -89,6 +93,10 @@ class ValidationSettings:
     n_controlled: int | None = None
     seed: int = 0
     batch: int = 16
+    #: What drives the simulated loop: "synthetic" (Gaussian series drawn from the
+    #: modal PSDs, the default) or "cube" (the series' own PCA coefficients, resampled to
+    #: the loop rate: it shares no PSD estimate with the analytic model, issue 27).
+    drive: str = "synthetic"
 
 
 def _cube_frames(series, idx, mean_map, proj_modes=None, proj_coeffs=None, batch=16):
@@ -238,6 +246,8 @@ def run_validation(series_name: str, controllers, magnitudes, out_dir,
             raise InputError(f"controller {c!r} must be one of {CONTROLLERS}")
     mags = np.atleast_1d(np.asarray(magnitudes, float))
     s = settings
+    if s.drive not in DRIVES:
+        raise InputError(f"drive = {s.drive!r} must be one of {DRIVES}")
     series = get_series(series_name, config, seed=s.seed)
     n_modes = min(max(config.series.pca_modes(series_name), 10), series.n_frames - 1)
     # the wavefront stage's PCA of the same series (cached in ``cache_dir`` when it ran
@@ -271,9 +281,12 @@ def run_validation(series_name: str, controllers, magnitudes, out_dir,
         # of the same series and rate (whichever of the two comes first designs it)
         res = cached_residuals(psd_c, mags, s.rate_hz, ctrl, noise, config.loop, s.seed,
                                cache_dir)
+        drive = ({} if s.drive == "synthetic" else
+                 dict(drive_m=basis.coefficients_m[:n_ctrl],
+                      drive_rate_hz=series.sample_rate_hz))
         chk = simulate_residuals(psd_c, res, config.loop, n_frames=s.n_frames,
                                  n_realisations=s.n_realisations, seed=s.seed,
-                                 n_samples=s.n_pupil_frames)
+                                 n_samples=s.n_pupil_frames, **drive)
         vtabs.append(residual_table(chk, res, n_ctrl))
         for i in range(min(n_psd_figures, mags.size)):
             files.append(plot_psd_comparison(

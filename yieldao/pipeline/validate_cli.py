@@ -46,6 +46,11 @@ def add_arguments(p):
                         "(0: no pupil-plane check; default 2000)")
     p.add_argument("--truncation-frames", type=int, default=2000,
                    help="frames of the open-loop truncation check (0: skip; default 2000)")
+    p.add_argument("--drive", choices=("synthetic", "cube"), default="synthetic",
+                   help="what drives the simulated loop: Gaussian series drawn from the "
+                        "modal PSDs (synthetic, default) or the cube's own PCA coefficients "
+                        "resampled to the loop rate (cube: shares no PSD estimate with the "
+                        "analytic model; --frames is then the cube's length)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the synthetic series and of the simulated noise (default 0)")
     p.add_argument("--out", default="yieldao-out/validate", help="output folder")
@@ -67,7 +72,8 @@ def run(args, config) -> int:
                                                                      noise_model=args.wfs))
     s = ValidationSettings(rate_hz=args.rate, n_pix=n_pix, n_frames=args.frames,
                            n_realisations=args.realisations, n_pupil_frames=args.pupil_frames,
-                           n_truncation_frames=args.truncation_frames, seed=args.seed)
+                           n_truncation_frames=args.truncation_frames, seed=args.seed,
+                           drive=args.drive)
     out = Path(args.out)
     r = run_validation(args.series, ctrls, np.asarray(args.mags, float), out, config, s,
                        cache_dir=out / "cache")
