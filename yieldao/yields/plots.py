@@ -82,16 +82,27 @@ def plot_relative_yield(summary, path) -> Path | None:
     present = [n for n in _SCENARIO_STYLE if (plotted["scenario"] == n).any()]
     legend_outside(ax, [Line2D([], [], color=_SCENARIO_STYLE[n][0], lw=1.4) for n in present],
                    [_SCENARIO_STYLE[n][1] for n in present], title="scenario (colour)")
-    legend_outside(ax, [Line2D([], [], color="0.3", ls=ls, marker=mk, ms=3.5, lw=1.2)
+    if len(mags):
+        ax.set_xlim(mags.min() - 0.5, mags.max() + 0.5)
+    return _finish_relative_yield(fig, ax, floors, 100 * plotted["relative_yield"].to_numpy(),
+                                  "Relative exo-Earth candidate yield (as [P22] Fig. 11)", path,
+                                  marker_size=3.5)
+
+
+def _finish_relative_yield(fig, ax, floors, values, title: str, path, marker_size: float):
+    """The floor legend, fitted y-range, labels and grid of a relative-yield-vs-LGS-V
+    figure; writes it (atomically) and returns the path."""
+    from matplotlib.lines import Line2D
+
+    plt = pyplot()
+    legend_outside(ax, [Line2D([], [], color="0.3", ls=ls, marker=mk, ms=marker_size, lw=1.2)
                         for (ls, mk), _ in zip(_FLOOR_STYLES * len(floors), floors)],
                    [f"{f:g} x raw contrast" for f in floors], y=0.5,
                    title="noise floor (line style)", handlelength=3.0)
-    ax.set_ylim(*_fitted_ylim(100 * plotted["relative_yield"].to_numpy()))
-    if len(mags):
-        ax.set_xlim(mags.min() - 0.5, mags.max() + 0.5)
+    ax.set_ylim(*_fitted_ylim(values))
     ax.set_xlabel("LGS (guide-star) V magnitude")
     ax.set_ylabel("EEC yield relative to a stable telescope [%]")
-    ax.set_title("Relative exo-Earth candidate yield (as [P22] Fig. 11)", fontsize=10)
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     path = save_figure(fig, path)
     plt.close(fig)
@@ -167,15 +178,5 @@ def plot_controller_yields(summaries, path) -> Path | None:
             values.extend(100 * lg["relative_yield"].to_numpy())
     legend_outside(ax, [Line2D([], [], color=c, lw=1.4) for c in colours[:len(rows)]],
                    list(rows), title="controller (colour)")
-    legend_outside(ax, [Line2D([], [], color="0.3", ls=ls, marker=mk, ms=3.0, lw=1.2)
-                        for (ls, mk), _ in zip(_FLOOR_STYLES, floors)],
-                   [f"{f:g} x raw contrast" for f in floors], y=0.5,
-                   title="noise floor (line style)", handlelength=3.0)
-    ax.set_ylim(*_fitted_ylim(values))
-    ax.set_xlabel("LGS (guide-star) V magnitude")
-    ax.set_ylabel("EEC yield relative to a stable telescope [%]")
-    ax.set_title("What better control buys (series C)", fontsize=10)
-    ax.grid(alpha=0.3)
-    path = save_figure(fig, path)
-    plt.close(fig)
-    return path
+    return _finish_relative_yield(fig, ax, floors, values,
+                                  "What better control buys (series C)", path, marker_size=3.0)
