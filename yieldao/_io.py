@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -73,10 +74,32 @@ def _canonical(obj):
     return obj
 
 
+@functools.lru_cache(maxsize=1)
+def source_fingerprint() -> str:
+    """SHA-256 of the package's source and data files (every file under ``yieldao/``
+    except bytecode), computed once per process: part of every cache key, so that a
+    result cached by other code -- a physics function edited without a version bump, a
+    different shipped apodizer -- is never answered from the cache (issue 28). Coarse on
+    purpose: any edit of the package invalidates every cached product."""
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parent
+    for src in sorted(root.rglob("*")):
+        if src.is_dir() or src.suffix in (".pyc", ".pyo") or "__pycache__" in src.parts:
+            continue
+        h.update(str(src.relative_to(root)).encode() + b"\0")
+        with contextlib.suppress(OSError):
+            h.update(src.read_bytes())
+    return h.hexdigest()
+
+
 def content_key(*parts, version: str | None = None) -> str:
-    """SHA-256 hex digest of the parts (arrays, dataclasses, dicts, scalars) and version."""
+    """SHA-256 hex digest of the parts (arrays, dataclasses, dicts, scalars) and version.
+
+    ``version`` defaults to the package version and :func:`source_fingerprint` (the key
+    of a cached result then changes with any edit of the package); pass a fixed string
+    for an identity that must not depend on the code (e.g. a pupil's id)."""
     if version is None:
-        version = __version__
+        version = f"{__version__}+{source_fingerprint()}"
     payload = json.dumps({"version": version, "parts": _canonical(list(parts))},
                          sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()

@@ -13,11 +13,9 @@ variable ``YIELDAO_FIGURE_CACHE=0`` to draw every figure.
 """
 from __future__ import annotations
 
-import contextlib
 import contextvars
 import dataclasses
 import functools
-import hashlib
 import inspect
 import os
 from pathlib import Path
@@ -25,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from ._io import atomic_path, content_key
+from ._io import atomic_path, content_key, source_fingerprint
 
 __all__ = ["pyplot", "save_figure", "legend_outside", "thin_log_minor_ticks", "DPI",
            "cached_figure", "figure_key", "stored_figure_key", "KEY_CHUNK", "CACHE_ENV",
@@ -186,20 +184,15 @@ def _column(values):
 
 @functools.lru_cache(maxsize=1)
 def _environment() -> str:
-    """What every figure depends on besides its arguments: SHA-256 of the package's
-    source files (a plot edited without a version bump is redrawn), matplotlib's version
+    """What every figure depends on besides its arguments: the package's source and data
+    (:func:`yieldao._io.source_fingerprint`: a plot edited without a version bump is
+    redrawn), matplotlib's version
     and rc settings (the backend excepted) and :data:`DPI`. Computed once per process."""
     import matplotlib
 
-    h = hashlib.sha256()
-    root = Path(__file__).resolve().parent
-    for src in sorted(root.rglob("*.py")):
-        h.update(str(src.relative_to(root)).encode() + b"\0")
-        with contextlib.suppress(OSError):
-            h.update(src.read_bytes())
     rc = sorted((k, repr(v)) for k, v in dict.items(matplotlib.rcParams)
                 if not k.startswith("backend"))
-    return content_key(h.hexdigest(), matplotlib.__version__, rc, DPI)
+    return content_key(source_fingerprint(), matplotlib.__version__, rc, DPI)
 
 
 def figure_key(qualname: str, arguments: dict) -> str | None:

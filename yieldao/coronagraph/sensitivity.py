@@ -157,6 +157,6 @@ def compute_sensitivity(pupil, modes, apodizer: np.ndarray | None,
                                bandwidth_fraction=float(params.bandwidth_fraction),
                                collecting_area_m2=pupil_collecting_area_m2(transmission,
                                                                            diameter_m),
-                               pupil_id=f"{pupil_label}:{content_key(transmission)[:16]}",
+                               pupil_id=f"{pupil_label}:{content_key(transmission, version='')[:16]}",
                                pupil_npix=int(n), static_pupil_npix=int(static.shape[-1]),
                                e0=e0, **arrays)
