@@ -12,12 +12,13 @@ from yieldao.pipeline.demo import contrast_stage, yield_stage
 
 out, cache, cfg, s, mags, _ = setup(__doc__.splitlines()[0], "studies-out/yields")
 _, by, _, _ = contrast_stage(out, cfg, s, mags, cache)
-summary, yields, single, comparison, conventions = yield_stage(out, cfg, s, by, cache)
+summary, yields, single, comparison, conventions, control = yield_stage(out, cfg, s, by,
+                                                                        cache)
 print(json.dumps(yields.to_dict(), indent=1))
 if single is not None:
     print(json.dumps(single.to_dict(prefix="single_visit_"), indent=1))
 if comparison is not None:
     print(comparison.to_string(index=False))
-for table in conventions:       # the conventions and the better-control tables
+for table in (conventions, control):
     if table is not None:
         print(table.to_string(index=False))

@@ -105,17 +105,22 @@ def test_ngs_with_all_stars_at_one_magnitude_equals_lgs(setup):
     assert a.yield_eecs == pytest.approx(b.yield_eecs, rel=1e-12)
 
 
-def test_pruning_undetectable_planets_is_exact(setup, nearby):
-    cm = setup.contrast_map
-    cat = setup.catalog
-    full_pop = draw_eec_population(cat, P, field_arcsec=(0.0, np.inf))
-    full = planet_photometry(cat, cm, P, population=full_pop)
+def _assert_pruning_is_exact(setup, full, curves, p):
+    """The yields of the unpruned photometry ``full`` equal those of the setup's pruned
+    one, for a bright and a faint guide star at both floors' extremes."""
+    cm, cat = setup.contrast_map, setup.catalog
     for mag, f in ((-4.0, 0.1), (6.0, 0.5)):
-        prof = contrast_profiles(cm, len(cat), mag, p=P)
-        a = allocate(completeness_curves(full, prof, f, P), P)
-        b = allocate(completeness_curves(setup.photometry, prof, f, P), P)
+        prof = contrast_profiles(cm, len(cat), mag, p=p)
+        a = allocate(curves(full, prof, f, p), p)
+        b = allocate(curves(setup.photometry, prof, f, p), p)
         assert a.yield_eecs == pytest.approx(b.yield_eecs, rel=1e-12)
     assert setup.n_planets_pruned > 0
+
+
+def test_pruning_undetectable_planets_is_exact(setup, nearby):
+    full_pop = draw_eec_population(setup.catalog, P, field_arcsec=(0.0, np.inf))
+    full = planet_photometry(setup.catalog, setup.contrast_map, P, population=full_pop)
+    _assert_pruning_is_exact(setup, full, completeness_curves, P)
 
 
 def test_prepared_photometry_equals_a_fresh_computation_on_the_kept_planets(setup):
@@ -250,12 +255,7 @@ def test_dynamic_pruning_of_whole_orbits_is_exact(dyn_setup):
     full = orbit_photometry(cat, cm, PD, population=draw_eec_population(
         cat, PD, field_arcsec=(0.0, np.inf), n_epochs=1, whole_orbits=True))
     assert len(full) == PD.n_planets_per_star * len(cat)
-    for mag, f in ((-4.0, 0.1), (6.0, 0.5)):
-        prof = contrast_profiles(cm, len(cat), mag, p=PD)
-        a = allocate(dynamic_completeness_curves(full, prof, f, PD), PD)
-        b = allocate(dynamic_completeness_curves(dyn_setup.photometry, prof, f, PD), PD)
-        assert a.yield_eecs == pytest.approx(b.yield_eecs, rel=1e-12)
-    assert dyn_setup.n_planets_pruned > 0
+    _assert_pruning_is_exact(dyn_setup, full, dynamic_completeness_curves, PD)
 
 
 def test_dynamic_ngs_with_all_stars_at_one_magnitude_equals_lgs(dyn_setup):

@@ -778,16 +778,14 @@ def yield_stage(out: Path, cfg: Config, s: DemoSettings, by, cache: str,
     conventions = _convention_table(runs, floors)
     if conventions is not None:
         _csv(conventions, ydir / "conventions_stable_noao.csv")
+    control = None
     if "better-control" in runs:
         ctrl = runs["better-control"].result()
         control = _control_table(ctrl, floors)
         _csv(control, ydir / "better_control_C.csv")
         plot_controller_yields({k: v[1] for k, v in ctrl.items()},
                                out / "fig_better_control_C.png")
-        conventions = (conventions, control)
-    else:
-        conventions = (conventions, None)
-    return summ, summary, single, comparison, conventions
+    return summ, summary, single, comparison, conventions, control
 
 
 def _convention_table(runs: dict, floors) -> pd.DataFrame | None:
@@ -960,8 +958,8 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         rates = rate_study(config, settings, products, mags, cache)
         sensors = sensor_study(config, settings, products, mags, cache)
         stages.done("ao")
-        _, yields, single, ycomp, yconv = yield_stage(out, config, settings, by, cache,
-                                                      runs)
+        _, yields, single, ycomp, yconv, ycontrol = yield_stage(out, config, settings, by,
+                                                                cache, runs)
         stages.done("yields")
         validation = check.result()
         stages.done("check")
@@ -970,7 +968,6 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         jobs.close(failed)
         stages.close()
         blas.restore_original_limits()
-    yconv, ycontrol = yconv
     conv = None if yconv is None else {
         r["convention"]: {k: float(v) for k, v in r.items()
                           if k not in ("convention", "change") and v == v}   # not NaN
