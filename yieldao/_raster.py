@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["clip_convex", "polygon_area", "convex_polygon_coverage", "disk_coverage",
-           "annulus_coverage", "half_planes", "open_area"]
+           "annulus_coverage", "half_planes", "open_area", "overlap_matrix"]
 
 
 def open_area(transmission: np.ndarray) -> float:
@@ -210,3 +210,14 @@ def annulus_coverage(centers: np.ndarray, inner: float, outer: float,
     """Exact fraction of each pixel inside ``inner <= r <= outer`` (n, n)."""
     return np.clip(disk_coverage(centers, outer, pitch) - disk_coverage(centers, inner, pitch),
                    0.0, 1.0)
+
+
+def overlap_matrix(n_out: int, n_in: int) -> np.ndarray:
+    """R (n_out, n_in): fraction of output pixel i covered by input pixel j when two grids
+    span the same width (rows sum to 1); ``R @ image @ R.T`` is the area-weighted
+    resampling of a square image."""
+    edges_out = np.linspace(0.0, 1.0, n_out + 1)
+    edges_in = np.linspace(0.0, 1.0, n_in + 1)
+    lo = np.maximum(edges_out[:-1, None], edges_in[None, :-1])
+    hi = np.minimum(edges_out[1:, None], edges_in[None, 1:])
+    return np.clip(hi - lo, 0.0, None) * n_out

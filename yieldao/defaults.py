@@ -133,6 +133,13 @@ class TelescopeParams:
     #: Off-axis (unobscured, no secondary supports in the beam) or on-axis.
     off_axis: bool = False
     source: str = "LUVOIR final report (2019), LUVOIR-A: 120 segments, 1.2225 m, 6 mm gaps"
+    #: A user's pupil (``--telescope FILE``): the FITS file
+    #: (:func:`yieldao.wavefront.pupil.read_pupil_fits`) and the SHA-256 of its bytes, so
+    #: that a product keyed by the telescope changes when the file does. Empty: the
+    #: hexagonal layout above. :func:`yieldao.wavefront.pupil.telescope_from_pupil_file`
+    #: fills every other field from the file.
+    pupil_file: str = ""
+    pupil_sha256: str = ""
 
 
 @dataclass(frozen=True)
@@ -618,7 +625,8 @@ CONFIG_RULES = {
         "circumscribed_diameter_m": POSITIVE, "inscribed_diameter_m": POSITIVE,
         "photometric_diameter_m": POSITIVE, "segment_flat_to_flat_m": POSITIVE,
         "segment_gap_m": NON_NEGATIVE, "segment_rings": AT_LEAST_ONE,
-        "n_segments": AT_LEAST_ONE, "throughput_to_wfs": FRACTION},
+        "n_segments": AT_LEAST_ONE, "throughput_to_wfs": FRACTION,
+        "pupil_file": None, "pupil_sha256": None},
     "wfs": {
         "central_wavelength_m": POSITIVE, "bandwidth_fraction": OPEN_FRACTION,
         "read_noise_e": NON_NEGATIVE, "vega_photon_flux_ph_m2_s_nm": POSITIVE,

@@ -16,6 +16,7 @@ import numpy as np
 
 from .._fitsmeta import config_hdu, stamp_header
 from .._io import atomic_path
+from .._raster import overlap_matrix
 from ..defaults import CoronagraphParams
 from ..errors import InputError, check_finite, check_integer
 
@@ -44,15 +45,6 @@ SHIPPED_APODIZERS = {APODIZER_20PCT_LIT: 0.20, APODIZER_20PCT_LYOT80: 0.20,
 DEFAULT_APODIZER = APODIZER_20PCT_LIT
 
 
-def _overlap_matrix(n_out: int, n_in: int) -> np.ndarray:
-    """R (n_out, n_in): fraction of output pixel i covered by input pixel j (rows sum to 1)."""
-    edges_out = np.linspace(0.0, 1.0, n_out + 1)
-    edges_in = np.linspace(0.0, 1.0, n_in + 1)
-    lo = np.maximum(edges_out[:-1, None], edges_in[None, :-1])
-    hi = np.minimum(edges_out[1:, None], edges_in[None, 1:])
-    return np.clip(hi - lo, 0.0, None) * n_out
-
-
 def resample_area(image: np.ndarray, n_out: int, name: str = "apodizer") -> np.ndarray:
     """Area-weighted resampling of square (..., n, n) maps onto (..., n_out, n_out): each
     output pixel is the mean of the input over its footprint (piecewise-constant maps on
@@ -63,7 +55,7 @@ def resample_area(image: np.ndarray, n_out: int, name: str = "apodizer") -> np.n
     n_out = check_integer("n_pixels", n_out, 2, 1 << 14)
     if image.shape[-1] == n_out:
         return image.copy()
-    r = _overlap_matrix(n_out, image.shape[-1])
+    r = overlap_matrix(n_out, image.shape[-1])
     return r @ image @ r.T
 
 

@@ -382,5 +382,11 @@ def design_apodizer(pupil_transmission: np.ndarray,
     for r, cc in zip(rows, cols):
         a_cells[r, cc] = val
     transmission = float(np.sum(p_cells * a_cells) / np.sum(pupil))
+    if not transmission > 1e-9:
+        # x = 0 always satisfies the contrast rows: "optimal" then means no design exists
+        raise InputError(f"the LP found only the opaque apodizer: no {cells} x {cells}-cell "
+                         f"apodizer reaches the bound {c:.3g} over the band on this pupil; "
+                         "use more cells (coronagraph.design_apodizer_npix) or a looser "
+                         "bound (coronagraph.design_contrast)")
     return ApodizerDesign(a_cells, float(c), transmission, n_var, a_ub.shape[0], build, solve,
                           solver, str(prob.status), symmetry, n)

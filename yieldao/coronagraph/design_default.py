@@ -55,7 +55,7 @@ from .apodizer import resample_area, write_apodizer
 from .apodizer_design import design_apodizer
 from .throughput import core_throughput
 
-__all__ = ["RECIPES", "DEFAULT_RECIPE", "MAX_2N_RATIO", "GEOMETRY_KEYS", "design_params",
+__all__ = ["RECIPES", "DEFAULT_RECIPE", "telescope_geometry", "MAX_2N_RATIO", "GEOMETRY_KEYS", "design_params",
            "luvoir_pupil_transmission", "measure", "evaluate_design", "verify_design",
            "inner_working_angle_lod"]
 
@@ -86,17 +86,27 @@ RECIPES = {
                          "n_wavelengths": 5, "design_image_sampling_px_per_lod": 2.5},
               "contrast": 1e-10, "target_mean": 1e-10},
 }
+def telescope_geometry(tel: TelescopeParams) -> dict:
+    """The APLC geometry of a telescope (issue 30; CoronagraphParams overrides): the
+    default design's mask in lambda/D (its radius in mas scaled by the diameters; dark
+    hole 3.5-12 lambda/D over 20 %) and a Lyot stop referred to the telescope's inscribed
+    diameter -- an unobscured disc of 0.95 of it for an off-axis telescope, the default
+    design's 19.5 % / 96.5 % annulus for an on-axis one (LUVOIR-A: the default geometry
+    itself). The recipe of every preset's design and of a user pupil's
+    (``yieldao coronagraph --telescope FILE --design``)."""
+    lit = RECIPES["20pct-lit"]["params"]
+    inner, outer = (0.0, 0.95) if tel.off_axis else (lit["lyot_inner_fraction"],
+                                                      lit["lyot_outer_fraction"])
+    return {"lyot_inner_fraction": inner, "lyot_outer_fraction": outer,
+            "lyot_reference_diameter_m": tel.inscribed_diameter_m,
+            "fpm_radius_mas": lit["fpm_radius_mas"] * TelescopeParams().circumscribed_diameter_m
+            / tel.circumscribed_diameter_m}
+
+
 def _off_axis_recipe(preset: str) -> dict:
-    """The APLC recipe of an off-axis preset (issue 30): the default design's geometry in
-    lambda/D (its mask radius scaled by the diameters; dark hole 3.5-12 lambda/D over
-    20 %) with an unobscured Lyot disc of 0.95 of the preset's inscribed diameter."""
-    tel = TELESCOPE_PRESETS[preset]
-    fpm = RECIPES["20pct-lit"]["params"]["fpm_radius_mas"]
+    """The APLC recipe of an off-axis preset: :func:`telescope_geometry`, 20 % band."""
     return {"file": f"aplc_apodizer_{preset.replace('-', '_')}_20pct.fits", "telescope": preset,
-            "params": {"lyot_inner_fraction": 0.0, "lyot_outer_fraction": 0.95,
-                       "lyot_reference_diameter_m": tel.inscribed_diameter_m,
-                       "fpm_radius_mas": fpm * TelescopeParams().circumscribed_diameter_m
-                       / tel.circumscribed_diameter_m},
+            "params": telescope_geometry(TELESCOPE_PRESETS[preset]),
             "contrast": 1.8e-10, "target_mean": 1e-10}
 
 

@@ -1,4 +1,4 @@
-"""A configuration for another telescope (issue 30): ``--telescope NAME``.
+"""A configuration for another telescope (issue 30): ``--telescope NAME|FILE``.
 
 The telescope group is the preset (:data:`yieldao.defaults.TELESCOPE_PRESETS`); the
 coronagraph group takes the geometry and apodizer of the telescope's shipped APLC design
@@ -6,6 +6,11 @@ coronagraph group takes the geometry and apodizer of the telescope's shipped APL
 telescope: the paper's geometry in lambda/D); the yield group's telescope diameter is the
 preset's (the D of lambda/D). Composing the groups is the pipeline's job, so it lives
 here.
+
+A user's pupil file (``--telescope pupil.fits``, :func:`yieldao.wavefront.pupil.read_pupil_fits`)
+has no shipped coronagraph: ``yieldao coronagraph --telescope FILE --design`` designs one
+with the geometry of :func:`yieldao.coronagraph.design_default.telescope_geometry`, and the
+other commands take it as ``--set coronagraph.apodizer=DIR/apodizer.fits``.
 """
 from __future__ import annotations
 
@@ -13,11 +18,18 @@ import dataclasses
 
 from ..config import validate_config
 from ..coronagraph.apodizer import SHIPPED_APODIZERS
-from ..coronagraph.design_default import RECIPES, design_params
+from ..coronagraph.design_default import RECIPES, design_params, telescope_geometry
 from ..defaults import TELESCOPE_PRESETS, Config
 from ..errors import InputError
+from ..wavefront.pupil import telescope_from_pupil_file
 
-__all__ = ["telescope_recipe", "with_telescope", "apply_telescope"]
+__all__ = ["telescope_recipe", "with_telescope", "apply_telescope", "is_pupil_file"]
+
+
+def is_pupil_file(name: str) -> bool:
+    """Whether ``--telescope`` names a pupil file rather than a preset."""
+    return name not in TELESCOPE_PRESETS and str(name).lower().endswith(
+        (".fits", ".fit", ".fits.gz"))
 
 
 def telescope_recipe(name: str) -> str | None:
@@ -31,13 +43,25 @@ def telescope_recipe(name: str) -> str | None:
 
 def with_telescope(config: Config, name: str, *, design: bool = False) -> Config:
     """``config`` for the telescope preset ``name``: its telescope group, the coronagraph
-    geometry and apodizer of its shipped design, its diameter in the yield group.
+    geometry and apodizer of its shipped design, its diameter in the yield group. A pupil
+    file's telescope keeps the configured apodizer (a file the user designed) and the
+    LP settings, with the geometry of
+    :func:`~yieldao.coronagraph.design_default.telescope_geometry`.
 
     ``design``: the caller designs the apodizer (``yieldao coronagraph --design``), so the
     recipe's geometry is enough when its apodizer is not shipped.
     """
+    if is_pupil_file(name):
+        tel = telescope_from_pupil_file(name)
+        coro = dataclasses.replace(config.coronagraph, **telescope_geometry(tel))
+        if coro.apodizer in SHIPPED_APODIZERS and not design:
+            raise InputError(
+                f"--telescope {name}: a user pupil has no shipped coronagraph; design one "
+                f"with `yieldao coronagraph --telescope {name} --design --out DIR` and "
+                "give it as --set coronagraph.apodizer=DIR/apodizer.fits")
+        return _replace_telescope(config, tel, coro)
     if name not in TELESCOPE_PRESETS:
-        raise InputError(f"--telescope {name!r}: not a preset; known: "
+        raise InputError(f"--telescope {name!r}: not a preset or a pupil FITS file; known: "
                          f"{sorted(TELESCOPE_PRESETS)} (yieldao telescopes lists them)")
     tel = TELESCOPE_PRESETS[name]
     if name == "luvoir-a":
@@ -49,6 +73,10 @@ def with_telescope(config: Config, name: str, *, design: bool = False) -> Config
         else:
             raise InputError(f"--telescope {name}: no coronagraph is shipped for it yet; "
                              f"design one: yieldao coronagraph --telescope {name} --design")
+    return _replace_telescope(config, tel, coro)
+
+
+def _replace_telescope(config: Config, tel, coro) -> Config:
     return dataclasses.replace(
         config, telescope=tel, coronagraph=coro,
         yields=dataclasses.replace(config.yields,

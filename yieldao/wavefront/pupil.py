@@ -15,6 +15,7 @@ below at +-12.7 deg from vertical, 0.15 m wide (LUVOIR-A aperture file, M. Bolca
 """
 from __future__ import annotations
 
+import warnings
 from functools import lru_cache
 from pathlib import Path
 
@@ -24,12 +25,14 @@ from astropy.io import fits
 from .._fitsmeta import fits_text
 from .._io import atomic_path
 from ..defaults import TelescopeParams
-from .._raster import convex_polygon_coverage
+from .._raster import convex_polygon_coverage, overlap_matrix
 from ..errors import InputError, check_in_range, check_integer, check_positive
 from .products import Pupil
 
 __all__ = ["segment_centers", "luvoir_a_segment_centers", "make_pupil", "make_luvoir_a_pupil",
-           "segment_rigid_body_basis", "segment_vertices", "strut_polygons"]
+           "segment_rigid_body_basis", "segment_vertices", "strut_polygons",
+           "inscribed_diameter_m", "measured_inscribed_diameter_m", "write_pupil_fits",
+           "read_pupil_fits", "telescope_from_pupil_file", "resample_pupil", "PupilSamplingWarning"]
 
 
 def segment_centers(params: TelescopeParams = TelescopeParams()) -> np.ndarray:
@@ -40,7 +43,10 @@ def segment_centers(params: TelescopeParams = TelescopeParams()) -> np.ndarray:
     hexagonal distance of lattice point (q, r) is (|q| + |r| + |q + r|) / 2. Rings 1 to
     ``segment_rings`` are kept, ring 0 when ``central_segment`` and the outer ring's six
     corners when ``corner_segments``; their number must be ``params.n_segments``.
+    A user's pupil (``params.pupil_file``) gives the centroids of its segments.
     """
+    if params.pupil_file:
+        return _native_file_pupil(params.pupil_file, params.pupil_sha256).segment_centers_m
     pitch = params.segment_flat_to_flat_m + params.segment_gap_m
     rings = params.segment_rings
     q, r = np.meshgrid(np.arange(-rings, rings + 1), np.arange(-rings, rings + 1))
@@ -137,6 +143,13 @@ def make_pupil(n_pixels: int = 128, params: TelescopeParams = TelescopeParams(),
     """
     n = check_integer("n_pixels", n_pixels, 8, 4096)
     check_positive("strut_width_m", strut_width_m)
+    if params.pupil_file:
+        # a user's pupil is what its file holds: resampled by area, nothing added
+        if with_struts or gap_padding != 1.0:
+            raise InputError(f"{params.name}: a pupil file is used as given (struts and "
+                             "gap padding belong in the file; coronagraph."
+                             f"design_gap_padding must be 1, got {gap_padding})")
+        return _file_pupil(n, params.pupil_file, params.pupil_sha256)
     if with_struts and params.off_axis:
         raise InputError(f"{params.name} is off-axis: it has no secondary supports in the beam")
     gap = params.segment_gap_m * float(gap_padding)
@@ -209,7 +222,12 @@ def inscribed_diameter_m(params: TelescopeParams = TelescopeParams(),
     steps of 1/16 of a segment, then bisection
     to 1e-9 m); the minimum over rays, doubled. An on-axis primary without its central
     segment is measured at its outer edge: each ray starts at the first segment it meets.
+    A user's pupil (``params.pupil_file``) is measured on its raster
+    (:func:`measured_inscribed_diameter_m`).
     """
+    if params.pupil_file:
+        return measured_inscribed_diameter_m(
+            _native_file_pupil(params.pupil_file, params.pupil_sha256))
     centers = segment_centers(params)
     half = (params.segment_flat_to_flat_m + params.segment_gap_m) / 2.0 * (1 + 1e-9)
 
@@ -236,14 +254,21 @@ def inscribed_diameter_m(params: TelescopeParams = TelescopeParams(),
     return float(2 * lo.min())
 
 
-def write_pupil_fits(pupil: Pupil, path) -> "Path":
+def write_pupil_fits(pupil: Pupil, path, *, inscribed_diameter_m: float | None = None,
+                     off_axis: bool | None = None) -> "Path":
     """Write a pupil as FITS: primary = transmission (N x N), ``SEGMENTS`` = the segment
     index map (int16, -1 outside), header ``DIAMETER`` [m] (the array's width) and
-    ``SEGRAD`` [m] (segment circumradius); :func:`read_pupil_fits` reads it back."""
+    ``SEGRAD`` [m] (segment circumradius), and when given ``INSCRIBD`` [m] and
+    ``OFFAXIS``; :func:`read_pupil_fits` reads it back and
+    :func:`telescope_from_pupil_file` makes a telescope of it."""
     prim = fits.PrimaryHDU(np.asarray(pupil.transmission, np.float64))
     prim.header["DIAMETER"] = (float(pupil.diameter_m), "[m] width of the pupil array")
     prim.header["SEGRAD"] = (float(pupil.segment_circumradius_m), "[m] segment circumradius")
     prim.header["PUPNAME"] = fits_text(pupil.name)
+    if inscribed_diameter_m is not None:
+        prim.header["INSCRIBD"] = (float(inscribed_diameter_m), "[m] inscribed diameter")
+    if off_axis is not None:
+        prim.header["OFFAXIS"] = (bool(off_axis), "unobscured, no supports in the beam")
     seg = fits.ImageHDU(np.asarray(pupil.segment_index, np.int16), name="SEGMENTS")
     with atomic_path(path) as tmp:
         fits.HDUList([prim, seg]).writeto(tmp)
@@ -298,3 +323,137 @@ def read_pupil_fits(path, diameter_m: float | None = None) -> Pupil:
                  segment_centers_m=np.column_stack([cx, cy]), pixel_scale_m=pitch,
                  segment_circumradius_m=float(r),
                  name=str(header.get("PUPNAME", Path(path).stem)))
+
+
+def measured_inscribed_diameter_m(pupil: Pupil, bridge_px: int = 2) -> float:
+    """Diameter of the largest centred circle inside a rasterised pupil [m].
+
+    The open pixels (transmission > 0) are closed morphologically with a 3 x 3 element
+    ``bridge_px`` times, which bridges segment gaps up to ~2 ``bridge_px`` pixels wide
+    (and fills notches of the outline as narrow, a bias of at most ``bridge_px`` pixels);
+    the outside is the closed complement's part that touches the array's border (a
+    central obscuration is not outside). The diameter is twice the smallest distance from
+    the centre to an outside pixel's square: a lower bound within one pixel of the edge.
+    """
+    from scipy import ndimage
+    bridge_px = check_integer("bridge_px", bridge_px, 0, 64)
+    open_ = pupil.transmission > 0
+    closed = ndimage.binary_closing(open_, np.ones((3, 3), bool), iterations=bridge_px,
+                                    border_value=0) if bridge_px else open_
+    closed |= open_
+    labels, _ = ndimage.label(~closed)
+    border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    outside = np.isin(labels, border[border > 0])
+    if not outside.any():
+        raise InputError(f"{pupil.name}: the pupil fills its array; its inscribed diameter "
+                         "cannot be measured (give INSCRIBD in the header)")
+    x, y = pupil.coordinates_m()
+    half = pupil.pixel_scale_m / 2
+    d = np.hypot(np.maximum(np.abs(x[outside]) - half, 0.0),
+                 np.maximum(np.abs(y[outside]) - half, 0.0))
+    return float(2 * d.min())
+
+
+def resample_pupil(pupil: Pupil, n_pixels: int) -> Pupil:
+    """``pupil`` on ``n_pixels`` across the same width: the transmission resampled by
+    area (each output pixel the mean of the input over its footprint), each output pixel's
+    segment the one covering most of its open area (as :func:`make_pupil` labels)."""
+    n = check_integer("n_pixels", n_pixels, 8, 4096)
+    if n == pupil.n_pixels:
+        return pupil
+    R = overlap_matrix(n, pupil.n_pixels)
+    t_in, idx_in = np.asarray(pupil.transmission, float), pupil.segment_index
+    best = np.zeros((n, n))
+    index = np.full((n, n), -1, np.int16)
+    for k in range(pupil.n_segments):
+        rows, cols = np.nonzero(idx_in == k)
+        r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+        tk = np.where(idx_in[r0:r1, c0:c1] == k, t_in[r0:r1, c0:c1], 0.0)
+        rr, rc = R[:, r0:r1], R[:, c0:c1]
+        orow, ocol = np.flatnonzero(rr.any(axis=1)), np.flatnonzero(rc.any(axis=1))
+        cov = rr[orow] @ tk @ rc[ocol].T
+        sub = np.ix_(orow, ocol)
+        more = cov > best[sub]
+        best[sub] = np.where(more, cov, best[sub])
+        index[sub] = np.where(more, k, index[sub])
+    transmission = np.clip(R @ t_in @ R.T, 0.0, 1.0)
+    index[transmission <= 0] = -1
+    for arr in (transmission, index):
+        arr.setflags(write=False)
+    return Pupil(transmission=transmission, segment_index=index,
+                 segment_centers_m=pupil.segment_centers_m,
+                 pixel_scale_m=pupil.diameter_m / n,
+                 segment_circumradius_m=pupil.segment_circumradius_m, name=pupil.name)
+
+
+def _sha256(path) -> str:
+    import hashlib
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+@lru_cache(maxsize=4)
+def _native_file_pupil(path: str, sha256: str) -> Pupil:
+    """The pupil file at its own sampling, checked to be the content ``sha256`` names."""
+    if not Path(path).is_file():
+        raise InputError(f"pupil file {path!r} does not exist")
+    if sha256 and _sha256(path) != sha256:
+        raise InputError(f"pupil file {path!r} changed since its telescope was read "
+                         "(telescope.pupil_sha256 differs); read it again")
+    pupil = read_pupil_fits(path)
+    for arr in (pupil.transmission, pupil.segment_index, pupil.segment_centers_m):
+        arr.setflags(write=False)
+    return pupil
+
+
+class PupilSamplingWarning(UserWarning):
+    """A pupil file is used on a finer grid than its own: its pixels are replicated, not
+    refined, so a model that needs the finer grid (the static dark hole) sees the file's
+    pixelated edges."""
+
+
+@lru_cache(maxsize=16)
+def _file_pupil(n: int, path: str, sha256: str) -> Pupil:
+    native = _native_file_pupil(path, sha256)
+    if n > native.n_pixels:
+        warnings.warn(f"pupil file {Path(path).name} has {native.n_pixels} px across; a "
+                      f"{n}-px model replicates its pixels (write the pupil at >= {n} px "
+                      "for a converged static dark hole)", PupilSamplingWarning,
+                      stacklevel=3)
+    return resample_pupil(native, n)
+
+
+def telescope_from_pupil_file(path) -> TelescopeParams:
+    """A telescope made of a user's pupil file (``--telescope FILE``).
+
+    The array width (``DIAMETER``) is the circumscribed diameter (the D of lambda/D);
+    the inscribed diameter is ``INSCRIBD`` from the header or measured on the raster
+    (:func:`measured_inscribed_diameter_m`); the photometric diameter is that of a disc
+    of the pupil's open area; ``OFFAXIS`` (default true: no supports in the beam unless
+    the file says so). The file's SHA-256 is kept in the telescope, so every product
+    keyed by it follows the file's content.
+    """
+    path = str(Path(path).resolve())
+    if not Path(path).is_file():
+        raise InputError(f"--telescope {path!r}: no such pupil file")
+    sha = _sha256(path)
+    pupil = _native_file_pupil(path, sha)
+    with fits.open(path) as hdul:
+        header = hdul[0].header
+        inscribed = header.get("INSCRIBD")
+        off_axis = bool(header.get("OFFAXIS", True))
+    if inscribed is None:
+        inscribed = measured_inscribed_diameter_m(pupil)
+    area = float(pupil.transmission.sum()) * pupil.pixel_scale_m ** 2
+    return TelescopeParams(
+        name=pupil.name, circumscribed_diameter_m=float(pupil.diameter_m),
+        inscribed_diameter_m=float(inscribed),
+        photometric_diameter_m=float(2 * np.sqrt(area / np.pi)),
+        segment_flat_to_flat_m=float(np.sqrt(3.0) * pupil.segment_circumradius_m),
+        segment_gap_m=0.0, segment_rings=1, n_segments=int(pupil.n_segments),
+        off_axis=off_axis, central_segment=True, corner_segments=True,
+        source=f"user pupil file {path} ({pupil.n_pixels} px, sha256 {sha[:12]})",
+        pupil_file=path, pupil_sha256=sha)

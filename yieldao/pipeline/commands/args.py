@@ -16,6 +16,7 @@ from tqdm.auto import tqdm
 
 from ...defaults import FRACTION, POSITIVE, TELESCOPE_PRESETS, TIME_AXES, parse_magnitudes
 from ...errors import InputError
+from ..telescopes import is_pupil_file
 
 
 def positive_int(text) -> int:
@@ -140,13 +141,28 @@ def add_loop_arguments(p, rates_dest: str = "rates") -> None:
                         "best per magnitude (default config wfs.pixels_across_pupil = 64)")
 
 
-def add_telescope_argument(p) -> None:
-    """``--telescope NAME``: a preset of :data:`yieldao.defaults.TELESCOPE_PRESETS`
+def telescope_name(text: str) -> str:
+    """A ``--telescope`` value: a preset name or the path of a pupil FITS file."""
+    if text in TELESCOPE_PRESETS:
+        return text
+    if is_pupil_file(text):
+        if not Path(text).is_file():
+            raise argparse.ArgumentTypeError(f"pupil file {text!r} does not exist")
+        return text
+    raise argparse.ArgumentTypeError(f"{text!r} is not a preset ({', '.join(TELESCOPE_PRESETS)}) "
+                                     "or a pupil FITS file (.fits)")
+
+
+def add_telescope_argument(p, help: str | None = None) -> None:
+    """``--telescope NAME|FILE``: a preset of :data:`yieldao.defaults.TELESCOPE_PRESETS`
+    or a user's pupil FITS file (:func:`yieldao.wavefront.pupil.read_pupil_fits`)
     (default: the configuration's telescope group, LUVOIR-A; ``yieldao telescopes`` lists
     them)."""
-    p.add_argument("--telescope", choices=sorted(TELESCOPE_PRESETS), default=None,
-                   help="telescope preset (default: the configuration's, LUVOIR-A; see "
-                        "yieldao telescopes)")
+    p.add_argument("--telescope", type=telescope_name, default=None, metavar="NAME|FILE",
+                   help=help or "telescope preset (" + ", ".join(TELESCOPE_PRESETS) + ") or a "
+                        "pupil FITS file (transmission + SEGMENTS extension + DIAMETER "
+                        "header); default: the configuration's, LUVOIR-A; see yieldao "
+                        "telescopes")
 
 
 def add_series_file_arguments(p) -> None:

@@ -13,13 +13,15 @@ import pandas as pd
 
 from ..._io import atomic_path
 from ...defaults import TELESCOPE_PRESETS
-from ...wavefront.pupil import inscribed_diameter_m, make_pupil, segment_centers
-from .args import positive_int
+from ...wavefront.pupil import (inscribed_diameter_m, make_pupil, segment_centers,
+                                telescope_from_pupil_file)
+from .args import add_telescope_argument, positive_int
 
 ANY_TELESCOPE = True
 COMMAND = "telescopes"
-HELP = ("list the telescope presets (LUVOIR-A, LUVOIR-B, HWO-class off-axis apertures): "
-        "diameters, segments, collecting area and the source of each geometry")
+HELP = ("list the telescope presets (LUVOIR-A, LUVOIR-B, HWO-class off-axis apertures) and "
+        "optionally a user's pupil file: diameters, segments, collecting area and the "
+        "source of each geometry")
 
 
 def add_arguments(p) -> None:
@@ -28,12 +30,15 @@ def add_arguments(p) -> None:
                         "(default 512)")
     p.add_argument("--csv", metavar="FILE", default=None,
                    help="also write the table as CSV")
+    add_telescope_argument(p, "also list a pupil FITS file's telescope (its row "
+                              "measured from the file)")
 
 
-def telescope_table(n_pixels: int = 512) -> pd.DataFrame:
-    """One row per preset: stated and measured diameters, segments, area, source."""
+def telescope_table(n_pixels: int = 512, extra: dict | None = None) -> pd.DataFrame:
+    """One row per preset (and per ``extra`` telescope, e.g. a user's pupil file):
+    stated and measured diameters, segments, area, source."""
     rows = []
-    for key, t in TELESCOPE_PRESETS.items():
+    for key, t in {**TELESCOPE_PRESETS, **(extra or {})}.items():
         pupil = make_pupil(n_pixels, t)
         centers = segment_centers(t)
         rows.append({
@@ -49,7 +54,10 @@ def telescope_table(n_pixels: int = 512) -> pd.DataFrame:
 
 
 def run(args, config) -> int:
-    table = telescope_table(args.pupil_npix)
+    extra = None
+    if args.telescope is not None and args.telescope not in TELESCOPE_PRESETS:
+        extra = {args.telescope: telescope_from_pupil_file(args.telescope)}
+    table = telescope_table(args.pupil_npix, extra)
     show = table.drop(columns=["source"])
     print(show.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     print()
