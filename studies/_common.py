@@ -5,10 +5,11 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-import numpy as np
-
 from yieldao.config import load_config
 from yieldao.pipeline.demo import DemoSettings
+from yieldao._io import markdown_table
+
+__all__ = ["setup", "replace", "markdown_table", "write_markdown"]
 
 
 def setup(description: str, default_out: str):
@@ -31,14 +32,6 @@ def setup(description: str, default_out: str):
 
 def replace(settings, **kw):
     return dataclasses.replace(settings, **kw)
-
-
-def markdown_table(frame) -> str:
-    """A DataFrame as a Markdown table (no optional dependency), cells as printed."""
-    cols = [str(c) for c in frame.columns]
-    rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    rows += ["| " + " | ".join(str(v) for v in r) + " |" for r in frame.itertuples(index=False)]
-    return "\n".join(rows) + "\n"
 
 
 def write_markdown(path, lines) -> None:

@@ -205,7 +205,8 @@ def test_the_stability_by_telescope_study_runs_on_a_small_grid(tmp_path):
         summary = study.main(["--out", str(tmp_path), "--telescopes", "luvoir-a,luvoir-b",
                               "--shapes", "B", "--scales", "0.3,3",
                               "--set", "series.n_frames=800", "--set", "series.n_modes=12",
-                              "--set", "loop.magnitude_step=5"])
+                              "--set", "loop.magnitude_step=5",
+                              "--scheduler", "serial", "--planets", "200"])
     finally:
         sys.path.remove(studies)
     assert len(summary) == 2 * 3

@@ -57,6 +57,19 @@ def test_a_pupil_file_is_the_telescope_it_was_written_from(pupil_file):
         make_pupil(2048, tel)
 
 
+def test_a_pupil_files_coronagraph_geometry_is_derived_unless_the_user_set_it(pupil_file):
+    from yieldao.config import load_config
+    from yieldao.pipeline.telescopes import with_telescope
+    tel = telescope_from_pupil_file(pupil_file)
+    derived = with_telescope(load_config(None, []), str(pupil_file), design=True).coronagraph
+    assert derived.lyot_inner_fraction == 0.0 and derived.lyot_outer_fraction == 0.95
+    assert derived.lyot_reference_diameter_m == tel.inscribed_diameter_m
+    assert derived.fpm_radius_mas == pytest.approx(28.92 * 15.0 / 8.0)
+    mine = with_telescope(load_config(None, ["coronagraph.lyot_outer_fraction=0.875"]),
+                          str(pupil_file), design=True).coronagraph
+    assert mine.lyot_outer_fraction == 0.875 and mine.lyot_inner_fraction == 0.0
+
+
 def test_the_raster_inscribed_diameter_is_the_layouts_on_every_preset():
     """measured_inscribed_diameter_m against the ray-marched layout value (independent:
     one works on pixels, the other on the hexagons' half-planes)."""

@@ -23,7 +23,7 @@ import numpy as np
 from . import __version__
 from .errors import InputError
 
-__all__ = ["atomic_path", "atomic_write_bytes", "content_key", "file_sha256",
+__all__ = ["atomic_path", "markdown_table", "atomic_write_bytes", "content_key", "file_sha256",
            "payload_checksum", "check_output_dir", "staged_output", "MANIFEST_NAME",
            "write_manifest"]
 
@@ -221,3 +221,11 @@ def check_output_dir(path: str | Path, option: str = "--out") -> Path:
         raise InputError(f"{option} {str(path)!r} is not writable{where}: "
                          f"{exc.strerror or exc}; choose another output folder") from None
     return path
+
+
+def markdown_table(frame) -> str:
+    """A DataFrame as a Markdown table, cells as printed (the reports' and the studies')."""
+    cols = [str(c) for c in frame.columns]
+    rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    rows += ["| " + " | ".join(str(v) for v in r) + " |" for r in frame.itertuples(index=False)]
+    return "\n".join(rows) + "\n"

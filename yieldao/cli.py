@@ -32,8 +32,8 @@ from .errors import InputError
 
 #: Stage command modules in data-flow order.
 STAGE_MODULES = tuple(f"yieldao.pipeline.commands.{name}" for name in (
-    "telescopes", "wavefront", "ao", "coronagraph", "contrast", "yields", "demo",
-    "validate"))
+    "telescopes", "wavefront", "ao", "coronagraph", "contrast", "yields", "stability",
+    "demo", "validate"))
 
 
 CONFIG_HELP = "print the configuration (defaults = the paper's Table 2) as TOML"
@@ -85,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 #: Commands that run a local process pool unless told ``--scheduler serial`` (or a Dask
 #: address): :func:`main` starts the pool's server before it imports the stages.
-POOL_COMMANDS = ("demo",)
+POOL_COMMANDS = ("demo", "stability")
 
 
 def runs_local_pool(argv) -> bool:

@@ -147,3 +147,24 @@ def test_series_modes_of_a_given_series_equal_those_it_generates():
     for name in ("modes", "coefficients_m", "variance_fraction"):
         np.testing.assert_array_equal(getattr(b1, name), getattr(b2, name))
     np.testing.assert_array_equal(p1.psd_m2_per_hz, p2.psd_m2_per_hz)
+
+
+@pytest.mark.parametrize("k", [0.3, 3.0])
+def test_a_scaled_series_is_its_decomposition_scaled(k):
+    """series_modes(rms_scale=k) scales the unscaled decomposition (scale_modes, issue 30:
+    one PCA per series for the stability study); independently, the PCA of the series
+    generated at k x its RMS gives the same modes, coefficients and PSDs (to the float32
+    rounding of the cube: measured 4e-6, 3e-7, 2e-5)."""
+    from yieldao.config import load_config
+    from yieldao.wavefront import get_series, modal_psd, pca_decompose, series_modes
+    cfg = load_config(None, ["series.n_frames=800", "series.n_pixels=64"])
+    direct = pca_decompose(get_series("C", cfg, rms_scale=k), 12)
+    b, p = series_modes("C", cfg, n_modes=12, rms_scale=k)
+    sign = np.sign(np.sum(direct.modes * b.modes, axis=(1, 2)))
+    np.testing.assert_allclose(sign[:, None, None] * b.modes, direct.modes, atol=5e-5)
+    np.testing.assert_allclose(sign[:, None] * b.coefficients_m, direct.coefficients_m,
+                               atol=3e-6 * np.abs(direct.coefficients_m).max())
+    np.testing.assert_allclose(p.psd_m2_per_hz, modal_psd(direct).psd_m2_per_hz, rtol=2e-4)
+    assert b.total_variance_m2 == pytest.approx(direct.total_variance_m2, rel=1e-7)
+    np.testing.assert_array_equal(b.variance_fraction,
+                                  series_modes("C", cfg, n_modes=12)[0].variance_fraction)

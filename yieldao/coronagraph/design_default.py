@@ -55,7 +55,8 @@ from .apodizer import resample_area, write_apodizer
 from .apodizer_design import design_apodizer
 from .throughput import core_throughput
 
-__all__ = ["RECIPES", "DEFAULT_RECIPE", "telescope_geometry", "MAX_2N_RATIO", "GEOMETRY_KEYS", "design_params",
+__all__ = ["RECIPES", "DEFAULT_RECIPE", "telescope_geometry", "OFF_AXIS_LYOT_STOP",
+           "HWO_LYOT_STOP", "MAX_2N_RATIO", "GEOMETRY_KEYS", "design_params",
            "luvoir_pupil_transmission", "measure", "evaluate_design", "verify_design",
            "inner_working_angle_lod"]
 
@@ -86,32 +87,48 @@ RECIPES = {
                          "n_wavelengths": 5, "design_image_sampling_px_per_lod": 2.5},
               "contrast": 1e-10, "target_mean": 1e-10},
 }
-def telescope_geometry(tel: TelescopeParams) -> dict:
+#: Lyot stop (inner, outer fraction of the inscribed diameter) of an off-axis telescope's
+#: APLC: an unobscured disc of 0.95 (LUVOIR-B: core throughput 0.233 at 10 lambda0/D).
+OFF_AXIS_LYOT_STOP = (0.0, 0.95)
+#: The HWO presets' Lyot stop, from the geometry search of
+#: ``studies/hwo_geometry_search.py`` (``studies/results/hwo_geometry_search.md``): with
+#: the outer-ring corner segments kept, the outline's flats touch the inscribed circle and
+#: a 0.95 disc leaves a median 0.05 D of lit pupil outside it, so the LP darkens the
+#: apodizer's edge (transmission 0.40, core throughput 0.10); 10 % / 87.5 % gives 0.19 at
+#: the same dark hole, mask and bound (verified at 2N).
+HWO_LYOT_STOP = (0.10, 0.875)
+
+
+def telescope_geometry(tel: TelescopeParams, lyot_stop: tuple | None = None) -> dict:
     """The APLC geometry of a telescope (issue 30; CoronagraphParams overrides): the
     default design's mask in lambda/D (its radius in mas scaled by the diameters; dark
     hole 3.5-12 lambda/D over 20 %) and a Lyot stop referred to the telescope's inscribed
-    diameter -- an unobscured disc of 0.95 of it for an off-axis telescope, the default
-    design's 19.5 % / 96.5 % annulus for an on-axis one (LUVOIR-A: the default geometry
-    itself). The recipe of every preset's design and of a user pupil's
-    (``yieldao coronagraph --telescope FILE --design``)."""
+    diameter -- ``lyot_stop`` (inner, outer fractions), by default
+    :data:`OFF_AXIS_LYOT_STOP` for an off-axis telescope and the default design's 19.5 %
+    / 96.5 % annulus for an on-axis one (LUVOIR-A: the default geometry itself). The
+    recipe of every preset's design and of a user pupil's (``yieldao coronagraph
+    --telescope FILE --design``)."""
     lit = RECIPES["20pct-lit"]["params"]
-    inner, outer = (0.0, 0.95) if tel.off_axis else (lit["lyot_inner_fraction"],
-                                                      lit["lyot_outer_fraction"])
+    if lyot_stop is None:
+        lyot_stop = OFF_AXIS_LYOT_STOP if tel.off_axis else (lit["lyot_inner_fraction"],
+                                                             lit["lyot_outer_fraction"])
+    inner, outer = (float(v) for v in lyot_stop)
     return {"lyot_inner_fraction": inner, "lyot_outer_fraction": outer,
             "lyot_reference_diameter_m": tel.inscribed_diameter_m,
             "fpm_radius_mas": lit["fpm_radius_mas"] * TelescopeParams().circumscribed_diameter_m
             / tel.circumscribed_diameter_m}
 
 
-def _off_axis_recipe(preset: str) -> dict:
+def _off_axis_recipe(preset: str, lyot_stop: tuple | None = None) -> dict:
     """The APLC recipe of an off-axis preset: :func:`telescope_geometry`, 20 % band."""
     return {"file": f"aplc_apodizer_{preset.replace('-', '_')}_20pct.fits", "telescope": preset,
-            "params": telescope_geometry(TELESCOPE_PRESETS[preset]),
+            "params": telescope_geometry(TELESCOPE_PRESETS[preset], lyot_stop),
             "contrast": 1.8e-10, "target_mean": 1e-10}
 
 
-RECIPES.update({f"{p}-20pct": _off_axis_recipe(p)
-                for p in ("luvoir-b", "hwo-eac1-like", "hwo-37-hex")})
+RECIPES.update({"luvoir-b-20pct": _off_axis_recipe("luvoir-b")})
+RECIPES.update({f"{p}-20pct": _off_axis_recipe(p, HWO_LYOT_STOP)
+                for p in ("hwo-eac1-like", "hwo-37-hex")})
 
 #: The recipe of the package's default apodizer (``CoronagraphParams.apodizer``).
 DEFAULT_RECIPE = "20pct-lit"

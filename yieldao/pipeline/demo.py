@@ -43,6 +43,7 @@ from .results import DemoResults
 from .stages.ao import lqg_residuals, ao_stage, rate_study, sensor_study
 from .stages.contrast import contrast_maps, contrast_outputs, design_jobs, scenarios_cached
 from .stages.validation import validation_stage
+from .stages.stability import stability_stage
 from .stages.wavefront import wavefront_jobs, wavefront_stage
 from .stages.yields import yield_runs, yield_stage
 
@@ -83,7 +84,7 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
     cache = str(out / "cache")
     mags = demo_magnitudes(config)
     t_start = time.perf_counter()
-    stages = StageClock(progress)
+    stages = StageClock(progress, 5 + bool(settings.stability))
     # a rerun that finds every contrast scenario cached runs in this process: starting
     # the pool's workers would cost more than the whole rerun (warm target 10 s)
     warm = scenarios_cached(config, settings, cache)
@@ -127,6 +128,10 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
         _, yields, single, ycomp, yconv, ycontrol = yield_stage(out, config, settings, by,
                                                                 cache, runs)
         stages.done("yields")
+        study = None
+        if settings.stability:
+            study = stability_stage(out, config, settings, cache, jobs, progress)
+            stages.done("stability")
         validation = check.result()
         stages.done("check")
         failed = False
@@ -143,6 +148,6 @@ def run_demo(out_dir, config: Config = Config(), settings: DemoSettings = DemoSe
                           time.perf_counter() - t_start, dict(stages.times), conv)
     with atomic_path(out / "results.json") as tmp:
         Path(tmp).write_text(json.dumps(results.to_dict(), indent=2, default=float))
-    write_report(out, results, table1, comparison, ycomp, config, yconv, ycontrol)
+    write_report(out, results, table1, comparison, ycomp, config, yconv, ycontrol, study)
     write_manifest(out)
     return results

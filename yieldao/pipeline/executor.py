@@ -46,8 +46,9 @@ class Jobs:
 class StageClock:
     """Progress bars per stage and wall-time bookkeeping."""
 
-    def __init__(self, progress: bool):
-        self.bar = tqdm(total=5, desc="yieldao demo", unit="stage", disable=not progress)
+    def __init__(self, progress: bool, n_stages: int = 5):
+        self.bar = tqdm(total=n_stages, desc="yieldao demo", unit="stage",
+                        disable=not progress)
         self.times = {}
         self.t0 = time.perf_counter()
 

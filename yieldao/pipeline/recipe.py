@@ -56,6 +56,13 @@ class DemoSettings:
     #: from the defaults, stable and no-AO at both floors, beside the defaults at the
     #: same size; 0: not run).
     convention_planets_per_star: int = 300
+    #: Run the stability-by-telescope study (issue 30, :mod:`yieldao.pipeline.stability`:
+    #: every preset, B- and C-shaped series at ``stability_scales``, floor 1/10) after the
+    #: yields, on the same pool and product store, and put it in the report
+    #: (``yieldao demo --stability``; ~6-10 min more on 2 cores). LUVOIR-A's C-shaped
+    #: maps at k = 1 are the demo's own.
+    stability: bool = False
+    stability_scales: tuple = (0.1, 0.3, 1.0, 3.0)
 
     @classmethod
     def full(cls) -> "DemoSettings":

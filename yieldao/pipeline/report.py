@@ -12,6 +12,7 @@ from ..coronagraph.apodizer import default_apodizer_record
 from ..defaults import STABILITY_MARGINS, table1_dynamic_contrast, table1_rows
 from .paper import CLAIMS, PAPER, check_claim, tolerance_text
 from .results import DemoResults, YieldSummary
+from .stability import STABILITY_FLOOR, stability_markdown
 
 
 def _fmt(v, spec="{:.3g}"):
@@ -77,19 +78,41 @@ def _apodizer_text(c) -> str:
 
 
 def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config,
-                 yconv=None, ycontrol=None) -> Path:
+                 yconv=None, ycontrol=None, stability=None) -> Path:
     """Write ``out/report.md`` from the demo's results and tables, one section per stage
     (each a small function returning its lines)."""
     lines = (_header_lines(res, config) + _wavefront_lines(res.wavefront, table1)
              + _ao_lines(res.ao) + _coronagraph_section(config.coronagraph)
              + _contrast_lines(res.contrast, comparison, config)
              + _yield_lines(res, ycomp, config) + _convention_lines(res, yconv)
-             + _control_lines(ycontrol) + claims_section(res, config) + _DIFFERENCES
-             + validation_lines(out))
+             + _control_lines(ycontrol) + _stability_lines(stability, res)
+             + claims_section(res, config) + _DIFFERENCES + validation_lines(out))
     path = out / "report.md"
     with atomic_path(path) as tmp:
         Path(tmp).write_text("\n".join(lines) + "\n")
     return path
+
+
+def _stability_lines(study, res: DemoResults) -> list:
+    """The stability-by-telescope study (issue 30) when the demo ran it
+    (``--stability``), with LUVOIR-A's C-shaped row at k = 1 beside the demo's yields."""
+    head = ["## Beyond the paper: the dynamic WFE each telescope tolerates", ""]
+    if study is None:
+        return head + ["Not run in this demo: `yieldao demo --stability` adds it (every "
+                       "telescope preset, ~6-10 min more on 2 cores), or `yieldao stability` "
+                       "runs it alone.", ""]
+    t = study.table
+    row = t[(t.telescope == "luvoir-a") & (t["shape"] == "C") & np.isclose(t.rms_scale, 1.0)]
+    lines = head + [stability_markdown(study), "![stability](stability/stability.png)", ""]
+    y, f = res.yields, STABILITY_FLOOR
+    if len(row) and f in y.no_ao_rel:
+        r = row.iloc[0]
+        lines += [f"LUVOIR-A's C-shaped row at k = 1 is the demo's own C series (floor {f:g}): "
+                  f"stable {r.stable_eecs:.1f} EECs (demo {y.stable_eecs[f]:.1f}), no AO "
+                  f"{r['no AO']:.3f} (demo {y.no_ao_rel[f]:.3f}), NGS {r['NGS']:.3f} (demo "
+                  f"{_fmt((y.ngs_rel or {}).get(f), '{:.3f}')}), LGS V = -4 "
+                  f"{r['LGS V=-4']:.3f} (demo {y.lgs_m4_rel[f]:.3f}).", ""]
+    return lines
 
 
 def _header_lines(res: DemoResults, config) -> list:

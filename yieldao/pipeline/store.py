@@ -32,7 +32,7 @@ from ..coronagraph.sensitivity import (SensitivityInputs, assemble_sensitivity, 
                                        sensitivity_inputs, static_field)
 from ..defaults import Config, CoronagraphParams
 from ..errors import InputError
-from ..wavefront import series_modes
+from ..wavefront import scale_modes, series_modes
 from ..wavefront.products import ModalBasis, ModalPSD, OPDSeries
 
 __all__ = ["ProductStore", "cached", "product_to_arrays", "product_from_arrays",
@@ -260,7 +260,8 @@ def cached_series_modes(name_or_path: str, config: Config = Config(), *, seed: i
 
     The key holds the series name (a file by the SHA-256 of its bytes), the seed, the
     ``config.series`` parameters, the telescope (a synthetic series is built from its
-    segments), ``n_modes``, ``rms_scale`` and the package source.
+    segments), ``n_modes`` and the package source; ``rms_scale`` is applied to the kept
+    decomposition (:func:`yieldao.wavefront.scale_modes`).
     """
     n_modes = n_modes or config.series.pca_modes(name_or_path)
     source = name_or_path
@@ -269,11 +270,12 @@ def cached_series_modes(name_or_path: str, config: Config = Config(), *, seed: i
             raise InputError(f"series {name_or_path!r} is neither A, B, C, random nor an "
                              "existing file")
         source = file_sha256(name_or_path)
-    return cached(store, "modes", series_modes, name_or_path, config, seed=seed,
-                  n_modes=n_modes, rms_scale=rms_scale, series=series,
-                  key_parts=(source, seed, config.series, config.telescope, n_modes,
-                             rms_scale),
-                  to_arrays=_pair_to_arrays, from_arrays=_pair_from_arrays)
+    basis, psd = cached(store, "modes", series_modes, name_or_path, config, seed=seed,
+                        n_modes=n_modes, series=series,
+                        key_parts=(source, seed, config.series, config.telescope, n_modes),
+                        to_arrays=_pair_to_arrays, from_arrays=_pair_from_arrays)
+    # one decomposition per series: a scaled series is the unscaled one's, scaled
+    return scale_modes(basis, psd, rms_scale)
 
 
 def _only(inputs: SensitivityInputs, *keep: str) -> SensitivityInputs:

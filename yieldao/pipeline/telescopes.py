@@ -19,7 +19,7 @@ import dataclasses
 from ..config import validate_config
 from ..coronagraph.apodizer import SHIPPED_APODIZERS
 from ..coronagraph.design_default import RECIPES, design_params, telescope_geometry
-from ..defaults import TELESCOPE_PRESETS, Config
+from ..defaults import TELESCOPE_PRESETS, Config, CoronagraphParams
 from ..errors import InputError
 from ..wavefront.pupil import telescope_from_pupil_file
 
@@ -46,14 +46,20 @@ def with_telescope(config: Config, name: str, *, design: bool = False) -> Config
     geometry and apodizer of its shipped design, its diameter in the yield group. A pupil
     file's telescope keeps the configured apodizer (a file the user designed) and the
     LP settings, with the geometry of
-    :func:`~yieldao.coronagraph.design_default.telescope_geometry`.
+    :func:`~yieldao.coronagraph.design_default.telescope_geometry` for every geometry key
+    the configuration leaves at LUVOIR-A's value.
 
     ``design``: the caller designs the apodizer (``yieldao coronagraph --design``), so the
     recipe's geometry is enough when its apodizer is not shipped.
     """
     if is_pupil_file(name):
         tel = telescope_from_pupil_file(name)
-        coro = dataclasses.replace(config.coronagraph, **telescope_geometry(tel))
+        # the telescope's geometry where the configuration still has LUVOIR-A's; a key
+        # the user set (--set coronagraph.lyot_outer_fraction=...) stays the user's
+        base = CoronagraphParams()
+        coro = dataclasses.replace(config.coronagraph, **{
+            k: v for k, v in telescope_geometry(tel).items()
+            if getattr(config.coronagraph, k) == getattr(base, k)})
         if coro.apodizer in SHIPPED_APODIZERS and not design:
             raise InputError(
                 f"--telescope {name}: a user pupil has no shipped coronagraph; design one "

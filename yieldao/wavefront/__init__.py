@@ -10,11 +10,12 @@ Typical use::
 """
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 
 from ..defaults import Config
-from ..errors import InputError, check_in_range
+from ..errors import InputError, check_in_range, check_positive
 from .io import read_modes_fits, read_psd_csv, write_modes_fits, write_psd_csv
 from .pca import pca_decompose
 from .products import ModalBasis, ModalPSD, OPDSeries, Pupil
@@ -30,7 +31,7 @@ __all__ = ["Pupil", "OPDSeries", "ModalBasis", "ModalPSD", "make_luvoir_a_pupil"
            "load_opd_series", "write_opd_fits", "highpass_opd", "pca_decompose",
            "modal_psd", "psd_of_series", "fit_psd_slope", "find_vibration_peaks",
            "band_variance_fraction", "modes_table", "write_modes_fits", "read_modes_fits",
-           "write_psd_csv", "read_psd_csv", "get_series", "series_modes"]
+           "write_psd_csv", "read_psd_csv", "get_series", "series_modes", "scale_modes"]
 
 
 def get_series(name_or_path: str, config: Config = Config(), *, seed: int = 0,
@@ -76,13 +77,31 @@ def series_modes(name_or_path: str, config: Config = Config(), *, seed: int = 0,
     """PCA basis and one-sided modal PSDs of a series (paper section 2.1-2.2).
 
     ``n_modes`` defaults to ``config.series.pca_modes(name_or_path)``; ``series``: that
-    series, when the caller has it already (:func:`get_series` of the same arguments),
-    decomposed instead of being generated or read again. Pure: the pipeline keeps the
-    result between runs (:func:`yieldao.pipeline.store.cached_series_modes`).
+    series, when the caller has it already (:func:`get_series` of the same arguments,
+    unscaled), decomposed instead of being generated or read again. ``rms_scale`` = k
+    scales the series (synthetic or a file) by :func:`scale_modes` of its decomposition:
+    the PCA of k X is the PCA of X with k x the coefficients. Pure: the pipeline keeps
+    the unscaled result between runs (:func:`yieldao.pipeline.store.cached_series_modes`).
     """
     n_modes = n_modes or config.series.pca_modes(name_or_path)
     if series is None:
-        series = get_series(name_or_path, config, seed=seed, rms_scale=rms_scale)
+        series = get_series(name_or_path, config, seed=seed)
     basis = pca_decompose(series, n_modes=min(n_modes, series.n_frames))
     del series
-    return basis, modal_psd(basis)
+    return scale_modes(basis, modal_psd(basis), rms_scale)
+
+
+def scale_modes(basis: ModalBasis, psd: ModalPSD, rms_scale: float
+                ) -> tuple[ModalBasis, ModalPSD]:
+    """(basis, psd) of the series scaled by k = ``rms_scale``: X -> k X leaves the PCA
+    modes and variance fractions unchanged and multiplies the coefficients and singular
+    values by k, the total variance and the PSDs by k^2 (exact; a rescaled series'
+    own PCA differs from it by rounding only, tested). ``rms_scale = 1`` returns the
+    inputs."""
+    k = check_positive("rms_scale", rms_scale)
+    if k == 1.0:
+        return basis, psd
+    return (dataclasses.replace(basis, coefficients_m=basis.coefficients_m * k,
+                                singular_values=basis.singular_values * k,
+                                total_variance_m2=basis.total_variance_m2 * k * k),
+            dataclasses.replace(psd, psd_m2_per_hz=psd.psd_m2_per_hz * (k * k)))

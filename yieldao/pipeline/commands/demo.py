@@ -24,13 +24,17 @@ def add_arguments(p):
                         "machine), 'serial', 'processes' or a Dask scheduler tcp://host:port")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="local processes with --scheduler processes (default: all cores)")
+    p.add_argument("--stability", action="store_true",
+                   help="also run the stability-by-telescope study (every preset; ~6-10 min "
+                        "more) and put it in the report (yieldao stability runs it alone)")
     add_progress_argument(p)
 
 
 def run(args, config) -> int:
     import dataclasses
     s = DemoSettings.full() if args.full else DemoSettings()
-    s = dataclasses.replace(s, seed=args.seed, scheduler=args.scheduler, n_workers=args.workers)
+    s = dataclasses.replace(s, seed=args.seed, scheduler=args.scheduler, n_workers=args.workers,
+                            stability=args.stability)
     r = run_demo(Path(args.out), config, s, progress=not args.no_progress)
     print(f"yieldao demo: done in {r.wall_time_s:.0f} s; report: {Path(args.out) / 'report.md'}")
     y = r.yields

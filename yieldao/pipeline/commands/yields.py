@@ -25,6 +25,9 @@ from .args import (add_progress_argument, add_telescope_argument, choice_list, f
                    fraction_list, positive_int)
 from ..telescopes import apply_telescope
 from ...contrast.fits_io import from_fits
+from ...contrast.yip import contrast_map_from_yip, with_dynamic_term
+from ...errors import InputError
+from ...wavefront.pupil import make_pupil
 from ...yields.catalog import load_catalog
 from ...yields.plots import EmptyFigureWarning, plot_relative_yield, plot_targets
 from ...yields.scenarios import SCENARIOS, allocation_table, prepare, run_scenarios, summary_table
@@ -40,8 +43,18 @@ HELP = ("AYO-style EEC yield: completeness with a noise floor proportional to th
 
 def add_arguments(parser) -> None:
     add_progress_argument(parser)
-    parser.add_argument("--contrast", required=True, metavar="MAPFILE",
-                        help="ContrastMap FITS file (yieldao.contrast.fits_io) with AO")
+    parser.add_argument("--contrast", metavar="MAPFILE",
+                        help="ContrastMap FITS file (yieldao.contrast.fits_io) with AO "
+                             "(required unless --yip with --scenario stable)")
+    parser.add_argument("--yip", metavar="DIR",
+                        help="coronagraph from a yield input package written by another "
+                             "tool, read with yippy (static contrast, core and sky "
+                             "throughput): the stable scenario; with --contrast the maps' "
+                             "dynamic terms x --dynamic-scale are added to it "
+                             "(yieldao.contrast.yip; yippy keeps its cache in DIR)")
+    parser.add_argument("--dynamic-scale", type=float, default=1.0, metavar="S",
+                        help="with --yip: factor on the contrast maps' dynamic term "
+                             "(default 1: the package's APLC sensitivity)")
     parser.add_argument("--contrast-no-ao", metavar="MAPFILE",
                         help="open-loop ContrastMap FITS (enables scenario no-ao)")
     parser.add_argument("--floor", default=None, metavar="F1,F2", type=fraction_list,
@@ -63,6 +76,38 @@ def add_arguments(parser) -> None:
     add_telescope_argument(parser)
 
 
+def _maps(args, config, scenarios):
+    """(AO map, no-AO map or None) of the command line: the contrast maps, or a yield
+    input package's coronagraph (``--yip``) alone or with the maps' dynamic terms."""
+    if args.contrast is None and args.yip is None:
+        raise InputError("give --contrast MAPFILE (a contrast map) or --yip DIR (a yield "
+                         "input package)")
+    if args.contrast_no_ao and args.contrast is None:
+        raise InputError("--contrast-no-ao needs --contrast (the AO map)")
+    cmap = from_fits(args.contrast) if args.contrast else None
+    no_ao = from_fits(args.contrast_no_ao) if args.contrast_no_ao else None
+    if args.yip is None:
+        return cmap, no_ao
+    pupil = make_pupil(512, config.telescope)
+    static = contrast_map_from_yip(
+        args.yip, collecting_area_m2=float(pupil.transmission.sum()) * pupil.pixel_scale_m ** 2,
+        separations_lod=None if cmap is None else cmap.separation_lod,
+        aperture_radius_lod=config.coronagraph.core_radius_lod)
+    print(f"yield input package {args.yip}: D = {static.diameter_m:g} m, "
+          f"{static.separation_lod[0]:g}-{static.separation_lod[-1]:g} lambda/D, core "
+          f"throughput <= {static.core_throughput.max():.3f}"
+          + (f"; dynamic terms of {args.contrast} x {args.dynamic_scale:g}" if cmap else ""))
+    if cmap is None:
+        other = [s for s in scenarios if s != "stable"]
+        if other:
+            raise InputError(f"--yip without --contrast gives the stable scenario only; "
+                             f"{', '.join(other)} need(s) the AO maps (--contrast, "
+                             "--contrast-no-ao) whose dynamic terms are added to it")
+        return static, None
+    return (with_dynamic_term(static, cmap, args.dynamic_scale),
+            None if no_ao is None else with_dynamic_term(static, no_ao, args.dynamic_scale))
+
+
 def run(args, config) -> int:
     config = apply_telescope(args, config, design=True)
 
@@ -72,10 +117,12 @@ def run(args, config) -> int:
     if getattr(args, "allow_map_mismatch", False):
         p = dataclasses.replace(p, allow_map_mismatch=True)
     floors = p.noise_floor_fractions if args.floor is None else tuple(args.floor)
-    scenarios = tuple(args.scenario or (["stable", "lgs", "ngs-weighted", "ngs"]
-                                        + (["no-ao"] if args.contrast_no_ao else [])))
-    cmap = from_fits(args.contrast)
-    no_ao = from_fits(args.contrast_no_ao) if args.contrast_no_ao else None
+    default = (["stable", "lgs", "ngs-weighted", "ngs"] + (["no-ao"] if args.contrast_no_ao
+                                                          else []))
+    if args.yip and not args.contrast:
+        default = ["stable"]                     # a YIP alone is the static coronagraph
+    scenarios = tuple(args.scenario or default)
+    cmap, no_ao = _maps(args, config, scenarios)
     catalog = load_catalog(args.catalog)
     print(catalog.summary())
     setup = prepare(cmap, catalog=catalog, no_ao_map=no_ao, params=p, floor_fractions=floors)
