@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from yieldao.defaults import TELESCOPE_PRESETS, Config
+from yieldao.defaults import STABILITY_SCALES, STABILITY_SHAPES, TELESCOPE_PRESETS, Config
 from yieldao.pipeline.scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask,
                                        compute_contrast, scenario_sweep_compute)
 from yieldao.pipeline.stability import run_stability
@@ -67,7 +67,7 @@ def main():
               f"{r['stable_eecs']:.1f} |", flush=True)
     if not args.no_study:
         t = time.perf_counter()
-        run_stability(list(TELESCOPE_PRESETS), ("B", "C"), (0.1, 0.3, 1.0, 3.0), Config(),
+        run_stability(list(TELESCOPE_PRESETS), STABILITY_SHAPES, STABILITY_SCALES, Config(),
                       root / "study", store=str(root / "study" / "cache"),
                       scheduler="processes", n_workers=2, progress=False)
         print(f"stability study, every preset, cold: {time.perf_counter() - t:.0f} s "

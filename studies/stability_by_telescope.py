@@ -19,7 +19,8 @@ import argparse
 from pathlib import Path
 
 from yieldao.config import load_config
-from yieldao.defaults import TELESCOPE_PRESETS
+from yieldao.defaults import (STABILITY_FLOOR, STABILITY_SCALES, STABILITY_SHAPES,
+                              TELESCOPE_PRESETS)
 from yieldao.pipeline.stability import run_stability, write_stability_outputs
 
 
@@ -28,9 +29,10 @@ def main(argv=None):
     ap.add_argument("--out", default="studies-out/stability_by_telescope")
     ap.add_argument("--cache", default=None)
     ap.add_argument("--telescopes", default=",".join(TELESCOPE_PRESETS))
-    ap.add_argument("--shapes", default="B,C")
-    ap.add_argument("--scales", default="0.1,0.3,1,3", help="RMS scale factors k")
-    ap.add_argument("--floor", type=float, default=0.1)
+    ap.add_argument("--shapes", default=",".join(STABILITY_SHAPES))
+    ap.add_argument("--scales", default=",".join(f"{k:g}" for k in STABILITY_SCALES),
+                    help="RMS scale factors k")
+    ap.add_argument("--floor", type=float, default=STABILITY_FLOOR)
     ap.add_argument("--planets", type=int, default=1000, help="EECs per star")
     ap.add_argument("--scheduler", default="auto",
                     help="auto, serial, processes or a Dask address tcp://host:port")

@@ -51,6 +51,17 @@ def test_the_command_gives_the_same_numbers_serially_on_processes_and_resumed(tm
     pd.testing.assert_frame_equal(serial, pooled, check_exact=True)
     for name in ("stability_summary.csv", "stability.md", "stability.png"):
         assert (tmp_path / "s" / name).stat().st_size > 100
+    # the same sweep API on a Dask cluster (both halves): the same numbers
+    distributed = pytest.importorskip("distributed")
+    from yieldao.config import load_config
+    cfg = load_config(None, [v for v in SMALL if v != "--set"])
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        dask = run_stability(["luvoir-b"], ["B"], [0.3, 1.0], cfg, tmp_path / "d",
+                             n_planets_per_star=200, scheduler=client, progress=False)
+    pd.testing.assert_frame_equal(dask.table.reset_index(drop=True), serial,
+                                  check_exact=False, rtol=1e-4)
     # a rerun finds every task done: nothing is recomputed, the files are the same
     done = sorted(p.name for p in (tmp_path / "s").rglob("*.npz"))
     assert main([*argv, "--scheduler", "serial", "--out", str(tmp_path / "s")]) == 0

@@ -132,11 +132,13 @@ def test_series_on_another_telescope_keep_table1s_statistics(tmp_path):
     np.testing.assert_allclose(table.var_pct[:3], paper, rtol=0.15)
 
 
-def test_commands_without_telescope_support_refuse_another_telescope(tmp_path, capsys):
-    assert main(["demo", "--set", "telescope.name='LUVOIR-B'", "--out",
-                 str(tmp_path / "d")]) == 2
-    assert "LUVOIR-A only" in capsys.readouterr().err
-    # every preset has its shipped coronagraph
+def test_every_command_takes_a_telescope_and_every_preset_has_its_coronagraph():
+    from yieldao.cli import build_parser
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    takes = {name for name, p in sub.choices.items()
+             if any("--telescope" in a.option_strings or "--telescopes" in a.option_strings
+                    for a in p._actions)}
+    assert takes >= set(sub.choices) - {"config"}, set(sub.choices) - takes
     from yieldao.pipeline.telescopes import telescope_recipe, with_telescope
     from yieldao.defaults import Config
     for key in TELESCOPE_PRESETS:
@@ -246,3 +248,34 @@ def test_the_time_domain_check_holds_on_luvoir_b(tmp_path, capsys):
     ratio = float(re.search(r"contrast propagated [\d.e+-]+ / modal [\d.e+-]+ = ([\d.]+)",
                             out).group(1))
     assert ratio == pytest.approx(1.0, abs=0.03)
+
+
+def test_the_demo_runs_on_another_telescope_with_its_stability_section(tmp_path):
+    """`yieldao demo --telescope luvoir-b --stability` on the reduced sizes: the report
+    says which telescope it is and that the paper's numbers are LUVOIR-A's; the
+    stability section's LUVOIR-B C row at k = 1 is the demo's own C yields (two code
+    paths: the study's sweep tasks and the demo's yield stage)."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).parent))
+    from conftest import reduced_demo_inputs
+    from yieldao.pipeline import run_demo
+    from yieldao.pipeline.telescopes import with_telescope
+    cfg, settings = reduced_demo_inputs()
+    cfg = with_telescope(cfg, "luvoir-b")
+    settings = dataclasses.replace(settings, stability=True, stability_scales=(0.3, 1.0),
+                                   stability_telescopes=("luvoir-b",), single_visit=False,
+                                   convention_planets_per_star=0)
+    r = run_demo(tmp_path, cfg, settings, progress=False)
+    report = (tmp_path / "report.md").read_text()
+    assert "**Telescope: LUVOIR-B**" in report and "are LUVOIR-A's" in report
+    m = re.search(r"The luvoir-b C-shaped row at k = 1 is the demo's own C series "
+                  r"\(floor 0.1\): stable ([\d.]+) EECs \(demo ([\d.]+)\), no AO ([\d.]+) "
+                  r"\(demo ([\d.]+)\), NGS ([\d.]+) \(demo ([\d.]+)\), LGS V = -4 ([\d.]+) "
+                  r"\(demo ([\d.]+)\)", report)
+    assert m, report[report.find("## Beyond the paper: the dynamic"):][:1500]
+    values = [float(v) for v in m.groups()]
+    for study, demo in zip(values[::2], values[1::2]):
+        assert study == pytest.approx(demo, abs=1e-3)
+    assert r.yields.stable_eecs[0.1] < 60               # an 8 m telescope, not LUVOIR-A
+    assert (tmp_path / "stability" / "stability.png").stat().st_size > 1000

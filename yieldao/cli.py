@@ -27,7 +27,7 @@ from . import __version__
 from ._io import check_output_dir, staged_output
 from ._pool import DEFAULT_SCHEDULER, resolve_scheduler, start_worker_server
 from .config import config_to_toml, load_config
-from .defaults import POSITIVE, TelescopeParams
+from .defaults import POSITIVE
 from .errors import InputError
 
 #: Stage command modules in data-flow order.
@@ -78,8 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
         # values (private attribute of Python 3.10-3.13; harmless if it disappears)
         p._negative_number_matcher = _NEGATIVE_VALUE
         mod.add_arguments(p)
-        p.set_defaults(_run=mod.run, _staged=getattr(mod, "STAGED_OUTPUT", False),
-                       _any_telescope=getattr(mod, "ANY_TELESCOPE", False))
+        p.set_defaults(_run=mod.run, _staged=getattr(mod, "STAGED_OUTPUT", False))
     return parser
 
 
@@ -144,12 +143,6 @@ def _main(argv: list, terminated: list) -> int:
         # the whole configuration (file, --set, the series-file options) is validated
         # here, group by group (yieldao.config.validate_config), before any work
         cfg = load_config(args.config, list(args.overrides) + series_file_overrides(args))
-        if cfg.telescope != TelescopeParams() and not getattr(args, "_any_telescope", True):
-            # the rest of the chain still builds the LUVOIR-A pupil (issue 30): refuse
-            # rather than answer for another telescope than the configuration's
-            raise InputError(f"telescope {cfg.telescope.name!r}: `yieldao {args.command}` "
-                             "supports LUVOIR-A only so far (modes, ao, coronagraph, "
-                             "contrast, yield and validate take --telescope)")
         if getattr(args, "out", None):
             check_output_dir(args.out)
         args.final_out = getattr(args, "out", None)

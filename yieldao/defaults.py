@@ -68,6 +68,16 @@ TABLE1 = (
 #: Total RMS OPD of each series [pm] ([P22] section 2.1 and 4.4).
 SERIES_TOTAL_RMS_PM = {"A": 3.2, "B": 9.9, "C": 114.0, "random": 110.0}
 
+# --- the stability-by-telescope study (issue 30, ``yieldao stability``; beyond the paper)
+#: Series shapes it scales (Table 1's B and C families, drawn on each telescope).
+STABILITY_SHAPES = ("B", "C")
+#: RMS scale factors k of the series (B: 0.99-29.7 pm, C: 11.4-342 pm).
+STABILITY_SCALES = (0.1, 0.3, 1.0, 3.0)
+#: Fractions of a telescope's own stable yield a requirement keeps.
+STABILITY_TARGETS = (0.9, 0.5)
+#: Noise floor of the study (fraction of the raw contrast): the paper's 1/10 case.
+STABILITY_FLOOR = 0.1
+
 #: Number of PCA modes controlled by the AO loop per series ([P22] sections 2.2, 4.4, app. C).
 CONTROLLED_MODES = {"A": 10, "B": 8, "C": 20, "random": 40}
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from .._pool import DEFAULT_SCHEDULER
 from ..ao.rates import NOISE_MODELS
-from ..defaults import Config
+from ..defaults import STABILITY_SCALES, TELESCOPE_PRESETS, Config
 from ..errors import InputError
 from .scenario import (ContrastScenario, PAPER_RATES_HZ, WFS_NPIX, figure12_scenarios,
                        figure13_scenarios)
@@ -57,12 +57,14 @@ class DemoSettings:
     #: same size; 0: not run).
     convention_planets_per_star: int = 300
     #: Run the stability-by-telescope study (issue 30, :mod:`yieldao.pipeline.stability`:
-    #: every preset, B- and C-shaped series at ``stability_scales``, floor 1/10) after the
-    #: yields, on the same pool and product store, and put it in the report
-    #: (``yieldao demo --stability``; ~6-10 min more on 2 cores). LUVOIR-A's C-shaped
-    #: maps at k = 1 are the demo's own.
+    #: ``stability_telescopes``, B- and C-shaped series at ``stability_scales``, floor
+    #: 1/10) after the yields, on the same pool and product store, and put it in the
+    #: report (``yieldao demo --stability``; ~3.5 min more on 2 cores). The demo
+    #: telescope's C-shaped maps at k = 1 are the demo's own.
     stability: bool = False
-    stability_scales: tuple = (0.1, 0.3, 1.0, 3.0)
+    stability_scales: tuple = STABILITY_SCALES
+    #: Telescopes of the study (preset names or pupil files; default every preset).
+    stability_telescopes: tuple = tuple(TELESCOPE_PRESETS)
 
     @classmethod
     def full(cls) -> "DemoSettings":

@@ -9,10 +9,11 @@ from .. import __version__
 from .._io import atomic_path
 from ..ao.rates import NOISE_MODELS
 from ..coronagraph.apodizer import default_apodizer_record
-from ..defaults import STABILITY_MARGINS, table1_dynamic_contrast, table1_rows
+from ..defaults import (STABILITY_FLOOR, STABILITY_MARGINS, TELESCOPE_PRESETS, TelescopeParams,
+                        table1_dynamic_contrast, table1_rows)
 from .paper import CLAIMS, PAPER, check_claim, tolerance_text
 from .results import DemoResults, YieldSummary
-from .stability import STABILITY_FLOOR, stability_markdown
+from .stability import stability_markdown
 
 
 def _fmt(v, spec="{:.3g}"):
@@ -85,7 +86,7 @@ def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config,
              + _ao_lines(res.ao) + _coronagraph_section(config.coronagraph)
              + _contrast_lines(res.contrast, comparison, config)
              + _yield_lines(res, ycomp, config) + _convention_lines(res, yconv)
-             + _control_lines(ycontrol) + _stability_lines(stability, res)
+             + _control_lines(ycontrol) + _stability_lines(stability, res, config)
              + claims_section(res, config) + _DIFFERENCES + validation_lines(out))
     path = out / "report.md"
     with atomic_path(path) as tmp:
@@ -93,21 +94,23 @@ def write_report(out: Path, res: DemoResults, table1, comparison, ycomp, config,
     return path
 
 
-def _stability_lines(study, res: DemoResults) -> list:
+def _stability_lines(study, res: DemoResults, config) -> list:
     """The stability-by-telescope study (issue 30) when the demo ran it
-    (``--stability``), with LUVOIR-A's C-shaped row at k = 1 beside the demo's yields."""
+    (``--stability``), with the demo telescope's C-shaped row at k = 1 beside the demo's
+    own yields."""
     head = ["## Beyond the paper: the dynamic WFE each telescope tolerates", ""]
     if study is None:
         return head + ["Not run in this demo: `yieldao demo --stability` adds it (every "
                        "telescope preset, ~6-10 min more on 2 cores), or `yieldao stability` "
                        "runs it alone.", ""]
     t = study.table
-    row = t[(t.telescope == "luvoir-a") & (t["shape"] == "C") & np.isclose(t.rms_scale, 1.0)]
+    own = next((k for k, v in TELESCOPE_PRESETS.items() if v == config.telescope), None)
+    row = t[(t.telescope == own) & (t["shape"] == "C") & np.isclose(t.rms_scale, 1.0)]
     lines = head + [stability_markdown(study), "![stability](stability/stability.png)", ""]
     y, f = res.yields, STABILITY_FLOOR
     if len(row) and f in y.no_ao_rel:
         r = row.iloc[0]
-        lines += [f"LUVOIR-A's C-shaped row at k = 1 is the demo's own C series (floor {f:g}): "
+        lines += [f"The {own} C-shaped row at k = 1 is the demo's own C series (floor {f:g}): "
                   f"stable {r.stable_eecs:.1f} EECs (demo {y.stable_eecs[f]:.1f}), no AO "
                   f"{r['no AO']:.3f} (demo {y.no_ao_rel[f]:.3f}), NGS {r['NGS']:.3f} (demo "
                   f"{_fmt((y.ngs_rel or {}).get(f), '{:.3f}')}), LGS V = -4 "
@@ -115,11 +118,24 @@ def _stability_lines(study, res: DemoResults) -> list:
     return lines
 
 
+def _telescope_banner(config) -> list:
+    """For a demo run on another telescope than the paper's: its name, and that every
+    paper number beside ours is LUVOIR-A's (reference, not a check)."""
+    t = config.telescope
+    if t == TelescopeParams():
+        return []
+    return [f"**Telescope: {t.name}** ({t.circumscribed_diameter_m:g} m circumscribed, "
+            f"{t.inscribed_diameter_m:g} m inscribed, {t.n_segments} segments; {t.source}). "
+            "The paper's numbers beside ours are LUVOIR-A's: they are shown for reference, "
+            "and a pass or fail against them is not a check of this telescope.", ""]
+
+
 def _header_lines(res: DemoResults, config) -> list:
     s = res.settings
     return [
         "# yieldao demo report",
         "",
+        *_telescope_banner(config),
         f"yieldao {__version__}; wall time {res.wall_time_s:.0f} s "
         f"(stage ends after: " + ", ".join(f"{k} {v:.0f} s" for k, v in res.stage_times_s.items())
         + "; independent pieces of the stages run together on a process pool). Synthetic series (seed "
@@ -461,6 +477,7 @@ def claims_section(r: DemoResults, config) -> list:
     ao, c = r.ao, r.contrast
     n_pass = sum(r[-1] == "pass" for r in rows)
     lines = ["", "## The paper's quantitative AO / contrast claims", "",
+             *_telescope_banner(config),
              f"Defaults: no high-pass on the series (`series.highpass_hz` = "
              f"{config.series.highpass_hz:g}), PSD above the data Nyquist "
              f"`loop.psd_extrapolation` = {config.loop.psd_extrapolation}, WFS model "

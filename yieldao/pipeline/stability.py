@@ -26,7 +26,8 @@ import pandas as pd
 
 from .._io import atomic_path, content_key, markdown_table
 from .._plotting import pyplot, save_figure
-from ..defaults import SERIES_TOTAL_RMS_PM, Config, YieldParams
+from ..defaults import (SERIES_TOTAL_RMS_PM, STABILITY_FLOOR, STABILITY_SHAPES,
+                        STABILITY_TARGETS, Config, YieldParams)
 from ..errors import InputError
 from .scenario import (PAPER_RATES_HZ, WFS_NPIX, ContrastScenario, SweepTask,
                        compute_contrast, scenario_sweep_compute)
@@ -40,14 +41,10 @@ __all__ = ["OPTIONS", "TARGETS", "SHAPES", "YieldTask", "StabilityStudy", "stabi
 
 #: (column label, yield scenario) of the options compared.
 OPTIONS = (("no AO", "no-ao"), ("NGS", "ngs"), ("LGS V=-4", "lgs"))
-#: Fractions of the stable yield a requirement keeps.
-TARGETS = (0.9, 0.5)
-#: Series shapes the study scales (Table 1's B and C families).
-SHAPES = ("B", "C")
-#: The LGS magnitude of the "LGS" option [mag].
+#: Fractions of the stable yield a requirement keeps; the shapes scaled.
+TARGETS, SHAPES = STABILITY_TARGETS, STABILITY_SHAPES
+#: The LGS magnitude of the "LGS" option [mag] (the paper's brightest LGS case).
 LGS_MAGNITUDE = -4.0
-#: The noise floor of the study (fraction of the raw contrast): the paper's 1/10 case.
-STABILITY_FLOOR = 0.1
 
 
 @dataclass(frozen=True)
@@ -135,9 +132,12 @@ def run_stability(telescopes, shapes, scales, config: Config, out, *,
                   n_planets_per_star: int = 1000, seed: int = 0, store: str | None = None,
                   scheduler=None, n_workers: int | None = None, progress: bool = True,
                   connect_timeout_s: float = 10.0) -> StabilityStudy:
-    """Run the study (both halves on the sweep API; finished tasks under ``out``)."""
+    """Run the study (both halves on the sweep API; finished tasks under ``out``, the
+    products in ``store``, default ``out/cache``)."""
     scales = _check(list(telescopes), list(shapes), scales, floor)
     out = Path(out)
+    # the yield tasks read the maps from the store the contrast tasks filled
+    store = store or str(out / "cache")
     tasks = stability_tasks(telescopes, shapes, scales, config, seed, store)
     kw = dict(scheduler=scheduler, n_workers=n_workers, progress=progress,
               connect_timeout_s=connect_timeout_s)
@@ -196,15 +196,16 @@ def summarise(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def plot_stability(table: pd.DataFrame, path) -> None:
-    """Relative yield vs open-loop RMS, one panel per shape, one line per telescope and
-    option, the 90 % and 50 % levels drawn."""
+    """Relative yield vs open-loop RMS, one panel per shape, one colour per telescope and
+    one line style per option, the 90 % and 50 % levels drawn."""
     plt = pyplot()
     shapes = list(dict.fromkeys(table["shape"]))
     fig, axes = plt.subplots(1, len(shapes), figsize=(5.5 * len(shapes), 4), squeeze=False)
+    colours = {tel: f"C{i % 10}" for i, tel in enumerate(dict.fromkeys(table.telescope))}
     for ax, shape in zip(axes[0], shapes):
         for tel, g in table[table["shape"] == shape].groupby("telescope", sort=False):
             for (label, _), style in zip(OPTIONS, ("o:", "s--", "^-")):
-                ax.plot(g.open_loop_rms_pm, 100 * g[label], style,
+                ax.plot(g.open_loop_rms_pm, 100 * g[label], style, color=colours[tel],
                         label=f"{Path(tel).stem}, {label}")
         ax.set(xscale="log", xlabel=f"open-loop RMS of the {shape}-shaped series [pm]",
                ylabel="relative EEC yield [%]", title=f"series {shape}")

@@ -21,8 +21,6 @@ from ...ao.plots import (plot_psd_before_after, plot_residuals_vs_magnitude, plo
                     plot_zonal_sensitivity)
 from ...ao.products import best_per_magnitude, write_residuals_csv
 
-#: The command takes --telescope (issue 30).
-ANY_TELESCOPE = True
 COMMAND = "ao"
 #: The outputs appear together or not at all (``yieldao._io.staged_output``).
 STAGED_OUTPUT = True

@@ -20,8 +20,6 @@ from ..scenario import (CONTROLLERS, ContrastScenario, SweepTask, figure12_scena
 from ..sensors import WFS_KINDS
 from ..sweep import check_scheduler_reachable, run_sweep
 
-#: The command takes --telescope (issue 30).
-ANY_TELESCOPE = True
 COMMAND = "contrast"
 #: The outputs appear together or not at all (``yieldao._io.staged_output``).
 STAGED_OUTPUT = True

@@ -34,8 +34,6 @@ from ...coronagraph.plots import plot_sensitivity
 from ..store import cached_sensitivity
 from ..telescopes import apply_telescope
 
-#: The command takes --telescope (issue 30).
-ANY_TELESCOPE = True
 COMMAND = "coronagraph"
 #: The outputs appear together or not at all (``yieldao._io.staged_output``).
 STAGED_OUTPUT = True

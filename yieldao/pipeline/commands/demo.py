@@ -1,10 +1,12 @@
 """``yieldao demo``: the whole pipeline on the embedded defaults."""
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from ..._pool import DEFAULT_SCHEDULER
-from .args import add_progress_argument
+from .args import add_progress_argument, add_telescope_argument
+from ..telescopes import apply_telescope
 from .args import positive_int as _positive_int
 from ..demo import DemoSettings, run_demo
 
@@ -27,11 +29,12 @@ def add_arguments(p):
     p.add_argument("--stability", action="store_true",
                    help="also run the stability-by-telescope study (every preset; ~6-10 min "
                         "more) and put it in the report (yieldao stability runs it alone)")
+    add_telescope_argument(p)
     add_progress_argument(p)
 
 
 def run(args, config) -> int:
-    import dataclasses
+    config = apply_telescope(args, config)
     s = DemoSettings.full() if args.full else DemoSettings()
     s = dataclasses.replace(s, seed=args.seed, scheduler=args.scheduler, n_workers=args.workers,
                             stability=args.stability)

@@ -13,15 +13,14 @@ from pathlib import Path
 
 from ..._io import check_output_dir
 from ..._pool import DEFAULT_SCHEDULER
-from ..stability import STABILITY_FLOOR, SHAPES, run_stability, write_stability_outputs
+from ..stability import run_stability, write_stability_outputs
 from ..sweep import check_scheduler_reachable
 from .args import (add_progress_argument, final_out, float_list, positive_int, str_list,
                    telescope_name)
-from ...defaults import TELESCOPE_PRESETS
+from ...defaults import (STABILITY_FLOOR, STABILITY_SCALES, STABILITY_SHAPES,
+                         TELESCOPE_PRESETS)
 from ...errors import InputError
 
-#: The command takes any telescope (issue 30).
-ANY_TELESCOPE = True
 COMMAND = "stability"
 #: The outputs appear together or not at all (``yieldao._io.staged_output``).
 STAGED_OUTPUT = True
@@ -43,9 +42,9 @@ def add_arguments(p) -> None:
                    metavar="T1,T2",
                    help="comma list of presets or pupil FITS files (default: every preset; "
                         "a pupil file needs --set coronagraph.apodizer=...)")
-    p.add_argument("--shapes", type=str_list, default=list(SHAPES), metavar="B,C",
+    p.add_argument("--shapes", type=str_list, default=list(STABILITY_SHAPES), metavar="B,C",
                    help="series shapes scaled (default B,C)")
-    p.add_argument("--scales", type=float_list, default=[0.1, 0.3, 1.0, 3.0], metavar="K",
+    p.add_argument("--scales", type=float_list, default=list(STABILITY_SCALES), metavar="K",
                    help="RMS scale factors k of the series (default 0.1,0.3,1,3: B 0.99-29.7 "
                         "pm, C 11.4-342 pm)")
     p.add_argument("--floor", type=float, default=STABILITY_FLOOR,

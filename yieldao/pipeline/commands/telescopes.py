@@ -17,7 +17,6 @@ from ...wavefront.pupil import (inscribed_diameter_m, make_pupil, segment_center
                                 telescope_from_pupil_file)
 from .args import add_telescope_argument, positive_int
 
-ANY_TELESCOPE = True
 COMMAND = "telescopes"
 HELP = ("list the telescope presets (LUVOIR-A, LUVOIR-B, HWO-class off-axis apertures) and "
         "optionally a user's pupil file: diameters, segments, collecting area and the "

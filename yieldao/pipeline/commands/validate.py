@@ -14,8 +14,6 @@ from ...errors import InputError
 from ..sensors import WFS_KINDS
 from ..validate import ValidationSettings, run_validation
 
-#: The command takes --telescope (issue 30).
-ANY_TELESCOPE = True
 COMMAND = "validate"
 #: The outputs appear together or not at all (``yieldao._io.staged_output``).
 STAGED_OUTPUT = True

@@ -14,8 +14,6 @@ from ...wavefront import get_series, modal_psd, modes_table, pca_decompose, writ
 from ...wavefront.plots import plot_modes, plot_psds
 from ...wavefront.series import write_opd_fits
 
-#: The command takes --telescope (issue 30).
-ANY_TELESCOPE = True
 COMMAND = "modes"
 #: The outputs appear together or not at all (``yieldao._io.staged_output``).
 STAGED_OUTPUT = True

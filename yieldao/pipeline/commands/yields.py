@@ -32,8 +32,6 @@ from ...yields.catalog import load_catalog
 from ...yields.plots import EmptyFigureWarning, plot_relative_yield, plot_targets
 from ...yields.scenarios import SCENARIOS, allocation_table, prepare, run_scenarios, summary_table
 
-#: The command takes --telescope (issue 30).
-ANY_TELESCOPE = True
 COMMAND = "yield"
 #: The outputs appear together or not at all (``yieldao._io.staged_output``).
 STAGED_OUTPUT = True
