@@ -114,7 +114,12 @@ def _stability_lines(study, res: DemoResults, config) -> list:
                   f"stable {r.stable_eecs:.1f} EECs (demo {y.stable_eecs[f]:.1f}), no AO "
                   f"{r['no AO']:.3f} (demo {y.no_ao_rel[f]:.3f}), NGS {r['NGS']:.3f} (demo "
                   f"{_fmt((y.ngs_rel or {}).get(f), '{:.3f}')}), LGS V = -4 "
-                  f"{r['LGS V=-4']:.3f} (demo {y.lgs_m4_rel[f]:.3f}).", ""]
+                  f"{r['LGS V=-4']:.3f} (demo {y.lgs_m4_rel[f]:.3f})"
+                  + (f"; the paper's LUVOIR-A values (section 4.3): stable "
+                     f"{PAPER['stable_yield_f0.1'][0]:g} EECs (single-visit survey), no AO "
+                     f"{PAPER['noao_rel_f0.1'][0]:g}, LGS V = -4 >= {PAPER['lgs_m4_rel'][0]:g}"
+                     " (the yield section sets them beside ours)" if own == "luvoir-a" else "")
+                  + ".", ""]
     return lines
 
 
