@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import content_key
+from .._io import content_key, file_sha256
 from ..errors import InputError
 from .products import ContrastMap
 
@@ -166,7 +166,7 @@ def contrast_map_from_yip(path, *, collecting_area_m2: float,
     band = None
     if getattr(h, "minlam", None) is not None and getattr(h, "maxlam", None) is not None:
         band = float((h.maxlam - h.minlam).to_value("m")) / wl
-    sha = content_key(*[(path / f).read_bytes() for f in YIP_FILES], version="yip")
+    sha = content_key(*[file_sha256(path / f) for f in YIP_FILES], version="yip")
     return ContrastMap(
         separation_lod=sep, magnitudes=np.zeros(1), raw_contrast=raw[None, :],
         static_contrast=raw, core_throughput=np.clip(thr, 0.0, 1.0), core_area_lod2=area,
