@@ -47,6 +47,7 @@ from yieldao.coronagraph.apodizer_design import design_apodizer
 from yieldao.coronagraph.aplc import fpm_radius_lod, lyot_stop
 from yieldao.coronagraph.design_default import (_throughput_curve, design_params,
                                                 luvoir_pupil_transmission, verify_design)
+from apodizer_design_search import parse_trial
 from yieldao.defaults import MAS_PER_RAD, TELESCOPE_PRESETS
 
 #: Trial keys that map directly onto CoronagraphParams fields.
@@ -56,12 +57,6 @@ _FIELDS = {"bw": ("design_bandwidth_fraction", float), "nwl": ("design_n_wavelen
            "gap": ("design_gap_padding", float), "fpm_mas": ("fpm_radius_mas", float)}
 
 
-def parse_trial(text: str) -> dict:
-    out = {}
-    for item in text.split(","):
-        k, v = item.split("=")
-        out[k.strip()] = v.strip()
-    return out
 
 
 def trial_params(spec: dict, telescope: str):

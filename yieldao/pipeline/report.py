@@ -101,7 +101,7 @@ def _stability_lines(study, res: DemoResults, config) -> list:
     head = ["## Beyond the paper: the dynamic WFE each telescope tolerates", ""]
     if study is None:
         return head + ["Not run in this demo: `yieldao demo --stability` adds it (every "
-                       "telescope preset, ~6-10 min more on 2 cores), or `yieldao stability` "
+                       "telescope preset, ~3.5 min more on 2 cores), or `yieldao stability` "
                        "runs it alone.", ""]
     t = study.table
     own = next((k for k, v in TELESCOPE_PRESETS.items() if v == config.telescope), None)

@@ -123,6 +123,23 @@ def is_list_type(kind) -> bool:
     return kind in LIST_TYPES or getattr(kind, "__name__", "").startswith("list of ")
 
 
+def add_scheduler_arguments(p, default, timeout: bool = True) -> None:
+    """``--scheduler`` (where a sweep runs: ``default`` None = serial, or "auto" = local
+    processes on a multi-core machine; "serial", "processes" or a Dask address),
+    ``--workers`` and, with ``timeout``, ``--scheduler-timeout``: the same options in
+    every command that runs a sweep (:func:`yieldao.pipeline.sweep.run_sweep`)."""
+    what = "serial" if default is None else "local processes on a multi-core machine"
+    p.add_argument("--scheduler", default=default,
+                   help=f"'auto', 'serial', 'processes' (a local pool) or a Dask scheduler "
+                        f"address tcp://host:port (default: {what})")
+    if timeout:
+        p.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
+                       help="seconds to wait for a Dask scheduler before giving up "
+                            "(default 10)")
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="local processes with --scheduler processes (default: all cores)")
+
+
 def add_progress_argument(p) -> None:
     """``--no-progress``, as in ``yieldao demo``: no tqdm bars on stderr."""
     p.add_argument("--no-progress", action="store_true",

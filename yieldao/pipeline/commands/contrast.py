@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 
 from ..._io import check_output_dir
-from .args import (add_loop_arguments, add_progress_argument, add_series_file_arguments,
+from .args import (add_loop_arguments, add_progress_argument, add_scheduler_arguments,
+                   add_series_file_arguments,
                    add_telescope_argument, add_wfs_argument, choice_list,
-                   final_out, magnitude_list, positive_int, str_list)
+                   final_out, magnitude_list, str_list)
 from ..telescopes import apply_telescope
 from ...contrast.products import map_from_arrays
 from ...errors import InputError
@@ -52,13 +53,7 @@ def add_arguments(p):
                         "package (stellar_intens, offax_psf, sky_trans FITS) in OUT/yip_*")
     p.add_argument("--seed", type=int, default=0,
                    help="temporal realisation of the synthetic series (default 0)")
-    p.add_argument("--scheduler", default=None,
-                   help="'processes' (local pool) or a Dask scheduler address tcp://host:port "
-                        "(default: serial)")
-    p.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
-                   help="seconds to wait for a Dask scheduler before giving up (default 10)")
-    p.add_argument("--workers", type=positive_int, default=None,
-                   help="local processes with --scheduler processes (default: all cores)")
+    add_scheduler_arguments(p, None)
     p.add_argument("--cache", default=None, help="cache folder (default OUT/cache)")
     add_progress_argument(p)
     p.add_argument("--out", default="yieldao-out/contrast", help="output folder")

@@ -5,9 +5,8 @@ import dataclasses
 from pathlib import Path
 
 from ..._pool import DEFAULT_SCHEDULER
-from .args import add_progress_argument, add_telescope_argument
+from .args import add_progress_argument, add_scheduler_arguments, add_telescope_argument
 from ..telescopes import apply_telescope
-from .args import positive_int as _positive_int
 from ..demo import DemoSettings, run_demo
 
 COMMAND = "demo"
@@ -21,13 +20,9 @@ def add_arguments(p):
                    help="paper sizes: 1e4 EECs per star and a 0.5-mag LGS yield sweep")
     p.add_argument("--seed", type=int, default=0,
                    help="temporal realisation of the synthetic series (default 0)")
-    p.add_argument("--scheduler", default=DEFAULT_SCHEDULER,
-                   help="contrast sweep: 'auto' (default: local processes on a multi-core "
-                        "machine), 'serial', 'processes' or a Dask scheduler tcp://host:port")
-    p.add_argument("--workers", type=_positive_int, default=None,
-                   help="local processes with --scheduler processes (default: all cores)")
+    add_scheduler_arguments(p, DEFAULT_SCHEDULER, timeout=False)
     p.add_argument("--stability", action="store_true",
-                   help="also run the stability-by-telescope study (every preset; ~6-10 min "
+                   help="also run the stability-by-telescope study (every preset; ~3.5 min "
                         "more) and put it in the report (yieldao stability runs it alone)")
     add_telescope_argument(p)
     add_progress_argument(p)

@@ -15,8 +15,8 @@ from ..._io import check_output_dir
 from ..._pool import DEFAULT_SCHEDULER
 from ..stability import run_stability, write_stability_outputs
 from ..sweep import check_scheduler_reachable
-from .args import (add_progress_argument, final_out, float_list, positive_int, str_list,
-                   telescope_name)
+from .args import (add_progress_argument, add_scheduler_arguments, final_out, float_list,
+                   positive_int, str_list, telescope_name)
 from ...defaults import (STABILITY_FLOOR, STABILITY_SCALES, STABILITY_SHAPES,
                          TELESCOPE_PRESETS)
 from ...errors import InputError
@@ -52,13 +52,7 @@ def add_arguments(p) -> None:
     p.add_argument("--planets", type=positive_int, default=1000, metavar="N",
                    help="EECs drawn per star (default 1000, the demo's)")
     p.add_argument("--seed", type=int, default=0, help="seed of the synthetic series")
-    p.add_argument("--scheduler", default=DEFAULT_SCHEDULER,
-                   help="'auto' (default: local processes on a multi-core machine), "
-                        "'serial', 'processes' or a Dask scheduler tcp://host:port")
-    p.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
-                   help="seconds to wait for a Dask scheduler (default 10)")
-    p.add_argument("--workers", type=positive_int, default=None,
-                   help="local processes with --scheduler processes (default: all cores)")
+    add_scheduler_arguments(p, DEFAULT_SCHEDULER)
     p.add_argument("--cache", default=None, help="product store (default OUT/cache)")
     add_progress_argument(p)
     p.add_argument("--out", default="yieldao-out/stability", help="output folder")
