@@ -6,6 +6,7 @@ back with yippy's photometry must give the package's own photometry and yields, 
 dynamic term added to it must be the map's (closed forms at scale 0, 1, 2).
 """
 import dataclasses
+import importlib.util
 import re
 
 import numpy as np
@@ -16,7 +17,10 @@ from yieldao.cli import main
 from yieldao.errors import InputError
 from yieldao.yields.catalog import default_catalog_path
 
-pytest.importorskip("yippy")
+# not imported here: yippy's logger opens ./debug.log at import (the package imports it
+# from a temporary folder, yieldao.contrast.yip.load_yippy)
+if importlib.util.find_spec("yippy") is None:
+    pytest.skip("yippy is not installed", allow_module_level=True)
 
 SMALL = ["--set", "series.n_frames=800", "--set", "series.n_modes=12",
          "--set", "coronagraph.pupil_npix=256"]

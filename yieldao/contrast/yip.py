@@ -121,8 +121,7 @@ def contrast_map_from_yip(path, *, collecting_area_m2: float,
         raise InputError(f"aperture_radius_lod = {aperture_radius_lod!r} must be in (0, 3]")
     yippy = load_yippy()
     from lod_unit import lod
-    with _in_dir(path):
-        coro = yippy.Coronagraph(path, aperture_radius_lod=float(aperture_radius_lod))
+    coro = yippy.Coronagraph(path, aperture_radius_lod=float(aperture_radius_lod))
     h = coro.header
     if h.diameter is None or h.lambda0 is None:
         raise InputError(f"--yip {str(path)!r}: stellar_intens.fits states no D [m] or "

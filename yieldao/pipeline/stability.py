@@ -83,12 +83,15 @@ def yield_task_compute(task: YieldTask) -> dict:
 
 
 def stability_tasks(telescopes, shapes, scales, config: Config, seed: int = 0,
-                    store: str | None = None) -> list:
+                    store: str | None = None, configs: dict | None = None) -> list:
     """The contrast half: one :class:`SweepTask` per telescope, shape, scale and
-    controller (open loop, predictive), each with its telescope's configuration."""
+    controller (open loop, predictive), each with its telescope's configuration
+    (``configs``: telescope -> configuration, when the caller has them; else
+    :func:`~yieldao.pipeline.telescopes.with_telescope` of ``config``)."""
+    configs = configs or {tel: with_telescope(config, tel) for tel in telescopes}
     tasks = []
     for tel in telescopes:
-        tcfg = with_telescope(config, tel)
+        tcfg = configs[tel]
         mags = tuple(tcfg.loop.magnitude_grid())
         for shape in shapes:
             for k in scales:
@@ -138,7 +141,8 @@ def run_stability(telescopes, shapes, scales, config: Config, out, *,
     out = Path(out)
     # the yield tasks read the maps from the store the contrast tasks filled
     store = store or str(out / "cache")
-    tasks = stability_tasks(telescopes, shapes, scales, config, seed, store)
+    configs = {tel: with_telescope(config, tel) for tel in telescopes}
+    tasks = stability_tasks(telescopes, shapes, scales, config, seed, store, configs)
     kw = dict(scheduler=scheduler, n_workers=n_workers, progress=progress,
               connect_timeout_s=connect_timeout_s)
     run_sweep(tasks, scenario_sweep_compute, out / "contrast", desc="contrast maps", **kw)
@@ -146,7 +150,7 @@ def run_stability(telescopes, shapes, scales, config: Config, out, *,
           t for t in tasks}
     ytasks = []
     for tel in telescopes:
-        tcfg = with_telescope(config, tel)
+        tcfg = configs[tel]
         params = dataclasses.replace(tcfg.yields, n_planets_per_star=int(n_planets_per_star))
         for shape in shapes:
             for k in scales:

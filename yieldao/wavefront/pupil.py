@@ -23,9 +23,9 @@ import numpy as np
 from astropy.io import fits
 
 from .._fitsmeta import fits_text
-from .._io import atomic_path
+from .._io import atomic_path, file_sha256
 from ..defaults import TelescopeParams
-from .._raster import convex_polygon_coverage, overlap_matrix
+from .._raster import convex_polygon_coverage, open_area, overlap_matrix
 from ..errors import InputError, check_in_range, check_integer, check_positive
 from .products import Pupil
 
@@ -386,21 +386,12 @@ def resample_pupil(pupil: Pupil, n_pixels: int) -> Pupil:
                  segment_circumradius_m=pupil.segment_circumradius_m, name=pupil.name)
 
 
-def _sha256(path) -> str:
-    import hashlib
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 @lru_cache(maxsize=4)
 def _native_file_pupil(path: str, sha256: str) -> Pupil:
     """The pupil file at its own sampling, checked to be the content ``sha256`` names."""
     if not Path(path).is_file():
         raise InputError(f"pupil file {path!r} does not exist")
-    if sha256 and _sha256(path) != sha256:
+    if sha256 and file_sha256(path) != sha256:
         raise InputError(f"pupil file {path!r} changed since its telescope was read "
                          "(telescope.pupil_sha256 differs); read it again")
     pupil = read_pupil_fits(path)
@@ -439,7 +430,7 @@ def telescope_from_pupil_file(path) -> TelescopeParams:
     path = str(Path(path).resolve())
     if not Path(path).is_file():
         raise InputError(f"--telescope {path!r}: no such pupil file")
-    sha = _sha256(path)
+    sha = file_sha256(path)
     pupil = _native_file_pupil(path, sha)
     with fits.open(path) as hdul:
         header = hdul[0].header
@@ -447,7 +438,7 @@ def telescope_from_pupil_file(path) -> TelescopeParams:
         off_axis = bool(header.get("OFFAXIS", True))
     if inscribed is None:
         inscribed = measured_inscribed_diameter_m(pupil)
-    area = float(pupil.transmission.sum()) * pupil.pixel_scale_m ** 2
+    area = open_area(pupil.transmission) * pupil.diameter_m ** 2
     return TelescopeParams(
         name=pupil.name, circumscribed_diameter_m=float(pupil.diameter_m),
         inscribed_diameter_m=float(inscribed),

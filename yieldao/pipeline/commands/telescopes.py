@@ -13,6 +13,7 @@ import pandas as pd
 
 from ..._io import atomic_path
 from ...defaults import TELESCOPE_PRESETS
+from ...coronagraph.throughput import pupil_collecting_area_m2
 from ...wavefront.pupil import (inscribed_diameter_m, make_pupil, segment_centers,
                                 telescope_from_pupil_file)
 from .args import add_telescope_argument, positive_int
@@ -47,7 +48,7 @@ def telescope_table(n_pixels: int = 512, extra: dict | None = None) -> pd.DataFr
             "inscribed_from_layout_m": round(inscribed_diameter_m(t), 4),
             "segments": len(centers), "segment_flat_to_flat_m": t.segment_flat_to_flat_m,
             "gap_mm": 1e3 * t.segment_gap_m,
-            "area_m2": float(pupil.transmission.sum() * pupil.pixel_scale_m ** 2),
+            "area_m2": pupil_collecting_area_m2(pupil.transmission, pupil.diameter_m),
             "photometric_diameter_m": t.photometric_diameter_m, "source": t.source})
     return pd.DataFrame(rows)
 

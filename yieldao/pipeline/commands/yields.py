@@ -27,6 +27,7 @@ from ..telescopes import apply_telescope
 from ...contrast.fits_io import from_fits
 from ...contrast.yip import contrast_map_from_yip, with_dynamic_term
 from ...errors import InputError
+from ...coronagraph.throughput import pupil_collecting_area_m2
 from ...wavefront.pupil import make_pupil
 from ...yields.catalog import load_catalog
 from ...yields.plots import EmptyFigureWarning, plot_relative_yield, plot_targets
@@ -88,7 +89,7 @@ def _maps(args, config, scenarios):
         return cmap, no_ao
     pupil = make_pupil(512, config.telescope)
     static = contrast_map_from_yip(
-        args.yip, collecting_area_m2=float(pupil.transmission.sum()) * pupil.pixel_scale_m ** 2,
+        args.yip, collecting_area_m2=pupil_collecting_area_m2(pupil.transmission, pupil.diameter_m),
         separations_lod=None if cmap is None else cmap.separation_lod,
         aperture_radius_lod=config.coronagraph.core_radius_lod)
     print(f"yield input package {args.yip}: D = {static.diameter_m:g} m, "
