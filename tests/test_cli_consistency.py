@@ -43,6 +43,31 @@ def options(p):
 ALL = [(name, a) for name, p in subparsers().items() for a in options(p)]
 
 
+def _parser_tree(parser, path=()):
+    """(command path, parser) of ``parser`` and of every sub-parser below it."""
+    yield path, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _parser_tree(sub, path + (name,))
+
+
+def test_every_help_of_the_parser_tree_renders(capsys):
+    """Issue 36: a literal "%" in a help string ("90 % / 50 %") made argparse's
+    %-formatting raise, so bare ``yieldao`` and ``yieldao --help`` ended in a traceback.
+    Every parser's help and usage are rendered, and each is run as a user would."""
+    tree = list(_parser_tree(build_parser()))
+    assert len(tree) > 10
+    for path, parser in tree:
+        assert parser.format_help().strip() and parser.format_usage().strip(), path
+        assert main([*path, "--help"]) == 0, path
+        out, err = capsys.readouterr()
+        assert "usage: yieldao" in out and "Traceback" not in out + err, path
+    assert main([]) == 0                                   # bare yieldao: the help
+    out, err = capsys.readouterr()
+    assert "COMMAND" in out and "stability" in out and not err
+
+
 def test_every_stage_is_a_subcommand_with_a_description():
     subs = subparsers()
     assert {"config", "modes", "ao", "coronagraph", "contrast", "yield", "demo",

@@ -154,6 +154,33 @@ def test_bad_values_are_refused_at_start_naming_the_key(tmp_path, capsys, monkey
     assert _files(tmp_path / "o") == []
 
 
+# ----------------------------------------------------------------------------- front door (issue 36)
+def test_a_setup_pruned_for_one_floor_refuses_a_smaller_one():
+    """Issue 36: prepare() prunes the planets no scenario detects at min(floors) and
+    run_scenarios() took other floors: measured on 9424db0, the stable yield at floor
+    0.02 was 7.33 EECs from a setup pruned at 2.0 against 7.89 from one pruned at 0.02.
+    The setup records its floor; a smaller one is refused naming both."""
+    from yieldao.defaults import YieldParams
+    from yieldao.errors import InputError
+    from yieldao.yields.scenarios import prepare, run_scenarios
+    cat = load_catalog()
+    cat = cat.subset(cat.distance_pc < 8.0, "test: d < 8 pc")
+    p = YieldParams(n_planets_per_star=200, mission_time_yr=0.25, survey_model="single-visit")
+    cmap = example_contrast_map()
+    coarse = prepare(cmap, catalog=cat, params=p, floor_fractions=(2.0,))
+    fine = prepare(cmap, catalog=cat, params=p, floor_fractions=(0.02, 2.0))
+    assert (coarse.pruned_for_floor, fine.pruned_for_floor) == (2.0, 0.02)
+    assert coarse.n_planets_pruned > fine.n_planets_pruned
+    with pytest.raises(InputError, match=r"0\.02.*pruned for \(2\)"):
+        run_scenarios(coarse, (0.02,), ("stable",))
+    at_fine = run_scenarios(fine, (0.02,), ("stable",))[0].yield_eecs
+    # the floors it was pruned for (and larger) still run, and the pruning is exact: the
+    # planets only a floor below 2 detects contribute nothing at 2 (same LP, same grid)
+    at_two = [run_scenarios(s, (2.0,), ("stable",))[0].yield_eecs for s in (coarse, fine)]
+    assert at_two[0] == pytest.approx(at_two[1], rel=1e-6)
+    assert at_fine > at_two[0]
+
+
 # ----------------------------------------------------------------------------- faults
 def test_an_unexpected_exception_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
     def broken(*a, **k):

@@ -72,7 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
                        description=CONFIG_DESCRIPTION)
     p.set_defaults(_run=lambda args, cfg: (print(config_to_toml(cfg), end=""), 0)[1])
     for mod in _stage_modules():
-        p = sub.add_parser(mod.COMMAND, parents=[common], help=mod.HELP,
+        # argparse %-formats a subcommand's help when it lists them ("%(prog)s"): a
+        # literal "%" in a module's one line of physics ("90 %") must be doubled
+        p = sub.add_parser(mod.COMMAND, parents=[common], help=mod.HELP.replace("%", "%%"),
                            description=mod.HELP)
         # let "--mags -4:11:0.5" parse: argparse only treats plain negative numbers as
         # values (private attribute of Python 3.10-3.13; harmless if it disappears)

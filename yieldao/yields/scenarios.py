@@ -44,7 +44,12 @@ SCENARIOS = ("stable", "lgs", "no-ao", "ngs-weighted", "ngs")
 
 @dataclass(frozen=True)
 class YieldSetup:
-    """Everything shared by the scenarios: targets, planets and their photometry."""
+    """Everything shared by the scenarios: targets, planets and their photometry.
+
+    The planets no scenario can detect were pruned at the smallest floor fraction
+    ``pruned_for_floor`` (:func:`prepare`): a smaller floor makes more planets detectable,
+    so :func:`run_scenarios` refuses a floor below it instead of undercounting.
+    """
 
     catalog: StarCatalog
     #: Single-visit: planets at their drawn epochs; dynamic: planets on whole orbits.
@@ -53,6 +58,8 @@ class YieldSetup:
     no_ao_map: ContrastMap | None
     params: YieldParams
     n_planets_pruned: int
+    #: The smallest noise-floor fraction the pruning kept every detectable planet for.
+    pruned_for_floor: float
 
 
 @dataclass(frozen=True)
@@ -125,7 +132,9 @@ def prepare(contrast_map: ContrastMap, *, catalog: StarCatalog | None = None,
 
     Close binaries (companion within ``exclude_binaries_within_arcsec``) are excluded and
     listed in ``catalog.dropped``; planets no scenario can detect are pruned (exactly, see
-    :func:`_prune`) to save time and memory.
+    :func:`_prune`) to save time and memory, at the smallest of ``floor_fractions``
+    (default ``params.noise_floor_fractions``): :func:`run_scenarios` takes that floor or
+    larger ones (``YieldSetup.pruned_for_floor``).
     """
     floors = tuple(params.noise_floor_fractions if floor_fractions is None
                    else floor_fractions)
@@ -144,7 +153,8 @@ def prepare(contrast_map: ContrastMap, *, catalog: StarCatalog | None = None,
         pruned = int((~keep).sum())
         phot = found.take(keep)
         return YieldSetup(catalog=cat, photometry=phot, contrast_map=contrast_map,
-                          no_ao_map=no_ao_map, params=params, n_planets_pruned=pruned)
+                          no_ao_map=no_ao_map, params=params, n_planets_pruned=pruned,
+                          pruned_for_floor=float(min(floors)))
     pop = draw_eec_population(cat, params, field_arcsec=field_of_view_arcsec(params),
                               n_epochs=params.detection_epochs)
     # the detection terms are computed once, for every planet, and restricted to the kept
@@ -158,7 +168,8 @@ def prepare(contrast_map: ContrastMap, *, catalog: StarCatalog | None = None,
     phot = planet_photometry(cat, contrast_map, params, population=pop,
                              detection=found.detection.take(keep))
     return YieldSetup(catalog=cat, photometry=phot, contrast_map=contrast_map,
-                      no_ao_map=no_ao_map, params=params, n_planets_pruned=pruned)
+                      no_ao_map=no_ao_map, params=params, n_planets_pruned=pruned,
+                      pruned_for_floor=float(min(floors)))
 
 
 def curves_for(setup: YieldSetup, prof: ContrastProfiles, f: float,
@@ -230,9 +241,21 @@ def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
     defaults to the map's magnitude grid. ``ngs-weighted`` weights the LGS yields at
     those magnitudes (run if ``lgs`` is not requested) by the baseline targets' V, each
     at the nearest of them.
+
+    Raises
+    ------
+    InputError
+        A floor fraction below ``setup.pruned_for_floor``: the setup lacks planets that
+        floor could detect (prepare it again with that floor).
     """
     p = setup.params
     floors = tuple(p.noise_floor_fractions if floor_fractions is None else floor_fractions)
+    below = [f for f in floors if not f >= setup.pruned_for_floor]
+    if below:
+        raise InputError(
+            f"floor fraction {below[0]!r} is below the floor the yield setup was pruned for "
+            f"({setup.pruned_for_floor:g}): it would miss planets only that floor detects; "
+            f"call prepare(..., floor_fractions=[{below[0]!r}, ...]) with every floor to run")
     for s in scenarios:
         check_choice("scenario", s, SCENARIOS)
     if "no-ao" in scenarios and setup.no_ao_map is None:
