@@ -14,7 +14,7 @@ from astropy.io import fits
 
 import yieldao.pipeline.commands.contrast as contrast_cmd
 import yieldao.pipeline.commands.wavefront as modes_cmd
-from yieldao.cli import main
+from yieldao.cli import build_parser, main
 from yieldao.contrast.fits_io import to_fits
 from yieldao.yields.catalog import default_catalog_path, load_catalog
 from yieldao.yields.examples import example_contrast_map
@@ -179,6 +179,208 @@ def test_a_setup_pruned_for_one_floor_refuses_a_smaller_one():
     at_two = [run_scenarios(s, (2.0,), ("stable",))[0].yield_eecs for s in (coarse, fine)]
     assert at_two[0] == pytest.approx(at_two[1], rel=1e-6)
     assert at_fine > at_two[0]
+
+
+def _one_line_error(capsys, command: str, needle: str) -> str:
+    """The stderr of a refused command: one line naming ``needle``, no traceback."""
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and "internal error" not in err, err
+    line = err.splitlines()[-1]
+    assert line.startswith(f"yieldao {command}: error:") and needle in line, err
+    return line
+
+
+@pytest.mark.parametrize("overrides, needle", [
+    (["yields.allow_map_mismatch=maybe"], "is not a boolean"),       # read as False
+    (["yields.allow_map_mismatch=2"], "is not a boolean"),
+    (["series.n_frames=" + "9" * 400], "too large"),                  # internal error
+    (["wfs.read_noise_e=" + "9" * 400], "too large"),
+    (["loop.rates_hz=100," + "9" * 400], "too large"),
+    (["coronagraph.pupil_npix=9000"], "[8, 4096]"),                   # no upper bound
+    (["coronagraph.design_pupil_npix=5000"], "[8, 4096]"),
+])
+def test_a_mistyped_config_value_is_a_one_line_error(capsys, overrides, needle):
+    assert main(["config", *[a for o in overrides for a in ("--set", o)]]) == 2
+    line = _one_line_error(capsys, "config", needle)
+    assert overrides[0].split("=")[0] in line and len(line) < 300
+
+
+def test_spellings_of_a_boolean_are_read_as_such(capsys):
+    from yieldao.config import load_config
+    for text, value in (("true", True), ("Yes", True), ("on", True), ("1", True),
+                        ("false", False), ("NO", False), ("off", False), ("0", False)):
+        cfg = load_config(overrides=[f"yields.allow_map_mismatch={text}"])
+        assert cfg.yields.allow_map_mismatch is value, text
+
+
+def test_a_config_file_that_is_not_utf8_is_a_one_line_error(tmp_path, capsys):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes('[yields]\nmission_time_yr = 1.0 # d\xe9j\xe0\n'.encode("latin-1"))
+    assert main(["config", "--config", str(path)]) == 2
+    _one_line_error(capsys, "config", "not UTF-8")
+
+
+def test_the_pupil_size_has_one_bound_in_every_path(tmp_path, capsys):
+    """coronagraph.pupil_npix had no upper bound in the config rules while the command
+    capped it at 8192 and the renderer at 4096 (an error from deep inside)."""
+    from yieldao.defaults import CONFIG_RULES, MAX_PUPIL_NPIX
+    for key in ("pupil_npix", "sensitivity_pupil_npix", "design_pupil_npix"):
+        assert CONFIG_RULES["coronagraph"][key].hi == MAX_PUPIL_NPIX
+    assert main(["coronagraph", "--series", "A", "--pupil-npix", str(MAX_PUPIL_NPIX + 2),
+                 "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    _one_line_error(capsys, "coronagraph", "--pupil-npix")
+
+
+def _rated_cube(path, rate_hz=400.0, n_frames=400):
+    cube = (np.random.default_rng(1).normal(size=(n_frames, 32, 32)) * 1e-11).astype("f4")
+    fits.PrimaryHDU(cube, header=fits.Header([("RATE_HZ", rate_hz)])).writeto(path)
+    return path
+
+
+def test_a_frame_rate_that_contradicts_the_file_is_refused_unless_told(tmp_path, capsys):
+    """--frame-rate silently replaced the file's own RATE_HZ (PSD frequencies scaled
+    2.5x); now a conflict is refused, the same rate passes, and --override-frame-rate
+    says the given one wins."""
+    path = _rated_cube(tmp_path / "c.fits")
+    argv = ["modes", "--series", str(path), "--n-modes", "3", "--no-progress"]
+    assert main([*argv, "--frame-rate", "1000", "--out", str(tmp_path / "a")]) == 2
+    line = _one_line_error(capsys, "modes", "RATE_HZ")
+    assert "400 Hz" in line and "1000 Hz" in line and "--override-frame-rate" in line
+    assert _files(tmp_path / "a") == []
+    assert main([*argv, "--frame-rate", "400", "--out", str(tmp_path / "b")]) == 0
+    assert main([*argv, "--frame-rate", "1000", "--override-frame-rate",
+                 "--out", str(tmp_path / "c")]) == 0
+    f_b, f_c = (pd.read_csv(tmp_path / d / "psd.csv", comment="#").iloc[:, 0].max()
+                for d in "bc")
+    assert f_b == pytest.approx(200.0) and f_c == pytest.approx(500.0)   # Nyquist
+    bad = tmp_path / "bad.fits"
+    fits.PrimaryHDU(np.zeros((8, 4, 4), "f4"), header=fits.Header([("RATE_HZ", "fast")])
+                    ).writeto(bad)
+    assert main(["modes", "--series", str(bad), "--out", str(tmp_path / "d")]) == 2
+    _one_line_error(capsys, "modes", "RATE_HZ")
+
+
+@pytest.mark.parametrize("command", ["contrast", "stability", "demo"])
+@pytest.mark.parametrize("address", ["tcp://host:99999", "tcp://[::1", "tcp://a b:80",
+                                     "tcp://:8786", "nowhere"])
+def test_a_malformed_scheduler_is_a_usage_error(tmp_path, capsys, command, address):
+    with pytest.raises(SystemExit) as stop:
+        build_parser().parse_args([command, "--scheduler", address])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --scheduler" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("value", ["nan", "-3", "0", "inf", "soon"])
+def test_a_bad_scheduler_timeout_is_a_usage_error(capsys, value):
+    for command in ("contrast", "stability"):
+        assert main([command, "--scheduler-timeout", value, "--out", "unused"]) == 2
+        err = capsys.readouterr().err
+        assert "argument --scheduler-timeout" in err and "Traceback" not in err
+
+
+@pytest.fixture
+def not_a_scheduler():
+    """A loopback service that answers like a web server, not a Dask scheduler (what an
+    unreachable address behind a proxy answered: distributed read it as a 3 EiB frame
+    and raised MemoryError, an internal error)."""
+    import socket
+    import threading
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    srv.settimeout(0.2)
+    stop = threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            try:
+                conn, _ = srv.accept()
+            except OSError:
+                continue
+            with conn:
+                conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n" * 4)
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    yield f"tcp://127.0.0.1:{srv.getsockname()[1]}"
+    stop.set()
+    thread.join(2)
+    srv.close()
+
+
+@pytest.mark.parametrize("command", ["contrast", "demo"])
+def test_a_service_that_is_not_a_scheduler_is_refused_before_any_work(
+        tmp_path, capsys, monkeypatch, not_a_scheduler, command):
+    import yieldao.pipeline.commands.demo as demo_cmd
+    def no_work(*a, **k):
+        raise AssertionError("work started before the scheduler was checked")
+    monkeypatch.setattr(contrast_cmd, "run_sweep", no_work)
+    monkeypatch.setattr(demo_cmd, "run_demo", no_work)
+    extra = ["--series", "A", "--npix", "16", "--scheduler-timeout", "5"] \
+        if command == "contrast" else []
+    assert main([command, *extra, "--scheduler", not_a_scheduler,
+                 "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    _one_line_error(capsys, command, "cannot connect to the Dask scheduler")
+    assert main([command, *extra, "--scheduler", "tcp://127.0.0.1:1",   # refused port
+                 "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    _one_line_error(capsys, command, "cannot reach the Dask scheduler")
+    assert _files(tmp_path / "o") == []
+
+
+def _killed_inside(tmp_path, body: str) -> None:
+    """Run ``body`` (Python, with ``ready``: a path to touch when inside the write) in a
+    subprocess and SIGKILL it there: what a killed run leaves, made by the real code."""
+    ready = tmp_path / "ready"
+    code = ("import pathlib, time, sys\n"
+            f"ready = pathlib.Path({str(ready)!r})\n" + body)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not ready.exists():
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.monotonic() < deadline, "the subprocess never got inside the write"
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait(30)
+    ready.unlink()
+
+
+def test_what_a_killed_run_leaves_is_swept_by_the_next(tmp_path, capsys):
+    """A run killed by SIGKILL left .incomplete-* staging folders and *.part.npz files
+    that later successful runs never removed. Made here by the real writers, killed
+    inside them; the next run into the folder removes them and says so, and leaves a
+    partial file of a live process (this one) and another host's alone."""
+    out = tmp_path / "o"
+    cube = _cube(tmp_path / "c.npy")
+    # a staged command killed while its outputs are in the staging folder
+    _killed_inside(tmp_path, (
+        "import yieldao.pipeline.commands.wavefront as w\n"
+        "from yieldao.cli import main\n"
+        "def hang(*a, **k):\n"
+        "    ready.touch(); time.sleep(600)\n"
+        "w.plot_psds = hang\n"
+        f"main(['modes', '--series', {str(cube)!r}, '--frame-rate', '400', '--n-modes',"
+        f" '4', '--out', {str(out)!r}, '--no-progress'])\n"))
+    # the product store killed inside an atomic write
+    _killed_inside(tmp_path, (
+        "from yieldao._io import atomic_path\n"
+        f"with atomic_path(pathlib.Path({str(out / 'cache' / 'x.npz')!r})) as tmp:\n"
+        "    tmp.write_bytes(b'half'); ready.touch(); time.sleep(600)\n"))
+    left = [p.name for p in out.rglob("*")]
+    assert any(n.startswith(".incomplete-") for n in left), left
+    assert any(".part" in n for n in left), left
+    from yieldao._io import _owner_tag
+    mine = out / "cache" / f".y.npz.{_owner_tag()}.abcd1234.part.npz"     # live: this pid
+    other = out / "cache" / ".y.npz.elsewhere-1.abcd1234.part.npz"         # another host
+    old = out / "cache" / ".z.npz.abcd1234.part.npz"                       # no owner, old
+    for p in (mine, other, old):
+        p.write_bytes(b"x")
+    os.utime(old, (time.time() - 2 * 86400,) * 2)
+    assert main(["modes", "--series", str(cube), "--frame-rate", "400", "--n-modes", "4",
+                 "--out", str(out), "--no-progress"]) == 0
+    assert "removed 3 partial file(s)" in capsys.readouterr().err
+    left = sorted(p.name for p in out.rglob("*") if p.name.startswith("."))
+    assert left == sorted([mine.name, other.name]), left
 
 
 # ----------------------------------------------------------------------------- faults

@@ -14,8 +14,11 @@ import functools
 import hashlib
 import json
 import os
+import re
 import shutil
+import socket
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -25,23 +28,103 @@ from .errors import InputError
 
 __all__ = ["atomic_path", "markdown_table", "atomic_write_bytes", "content_key", "file_sha256",
            "payload_checksum", "check_output_dir", "staged_output", "MANIFEST_NAME",
-           "write_manifest"]
+           "write_manifest", "sweep_stale_partials"]
 
 #: The file a multi-stage run (``yieldao demo``) writes last: its output set is complete
 #: when this file is present and lists every output with its SHA-256.
 MANIFEST_NAME = "MANIFEST.json"
 
 
+def _owner_tag() -> str:
+    """``<host>-<pid>`` of this process (host letters and digits only): written into the
+    name of every partial file and staging folder, so that the next run can tell one
+    left by a killed process (:func:`sweep_stale_partials`) from one being written."""
+    host = re.sub(r"[^A-Za-z0-9]", "", socket.gethostname()) or "host"
+    return f"{host}-{os.getpid()}"
+
+
+#: A partial file of :func:`atomic_path` (``.<name>.<host>-<pid>.<random>.part<ext>``)
+#: and a staging folder of :func:`staged_output` (``.incomplete-<host>-<pid>-<random>``);
+#: the owner is optional: earlier versions wrote none.
+_PARTIAL = re.compile(r"^\..+?\.(?:(?P<host>[A-Za-z0-9]+)-(?P<pid>\d+)\.)?[A-Za-z0-9_]+"
+                      r"\.part(\.[A-Za-z0-9]+)*$")
+_STAGING = re.compile(r"^\.incomplete-(?:(?P<host>[A-Za-z0-9]+)-(?P<pid>\d+)-)?")
+
+#: Age [s] past which a partial file or staging folder that names no owner (written by
+#: an earlier version) is taken as left by a killed run: no write of the package takes
+#: a day between two modifications of its partial file.
+STALE_WITHOUT_OWNER_S = 86400.0
+
+
+def _abandoned(path: Path, match, now: float) -> bool:
+    """Whether the partial ``path`` (its name's ``match``) belongs to no running process:
+    its owner ran on this host and is gone, or it names no owner and is older than
+    :data:`STALE_WITHOUT_OWNER_S`. One of another host, or of a live process (even an
+    unrelated one that took a dead owner's pid), is left alone."""
+    host, pid = match.group("host"), match.group("pid")
+    if pid is None:
+        try:
+            return now - path.stat().st_mtime > STALE_WITHOUT_OWNER_S
+        except OSError:
+            return False
+    if host != _owner_tag().split("-")[0] or int(pid) == os.getpid():
+        return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return True
+    except (PermissionError, OverflowError, OSError):
+        return False
+    return False
+
+
+def sweep_stale_partials(root: str | Path, max_depth: int = 4) -> list:
+    """Remove what killed runs left under ``root``: partial files of :func:`atomic_path`
+    and staging folders of :func:`staged_output` whose process is gone
+    (:func:`_abandoned`); returns the removed paths.
+
+    A run ended by Ctrl-C or SIGTERM removes its own; SIGKILL (or a power cut) cannot,
+    and nothing else would ever remove them. Folders up to ``max_depth`` below ``root``
+    are searched (the product store and the sweeps' folders are 1-2 deep); hidden
+    folders other than staging ones are not entered.
+    """
+    root = Path(root)
+    removed, now = [], time.time()
+    if not root.is_dir():
+        return removed
+    for folder, dirs, files in os.walk(root):
+        depth = len(Path(folder).relative_to(root).parts)
+        keep_dirs = []
+        for d in dirs:
+            m = _STAGING.match(d)
+            if m and _abandoned(Path(folder, d), m, now):
+                shutil.rmtree(Path(folder, d), ignore_errors=True)
+                removed.append(Path(folder, d))
+            elif not d.startswith(".") and depth < max_depth:
+                keep_dirs.append(d)
+        dirs[:] = keep_dirs
+        for f in files:
+            m = _PARTIAL.match(f)
+            if m and _abandoned(Path(folder, f), m, now):
+                with contextlib.suppress(OSError):
+                    os.unlink(Path(folder, f))
+                    removed.append(Path(folder, f))
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path):
     """Yield a temporary path next to ``path``; rename it onto ``path`` on success.
 
-    The rename is atomic on POSIX, so readers never see a half-written file.
+    The rename is atomic on POSIX, so readers never see a half-written file. The
+    temporary file's name carries this process's host and pid (:func:`_owner_tag`), so
+    that one left by a killed run is recognised and removed by the next
+    (:func:`sweep_stale_partials`).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part" + path.suffix,
-                               dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{_owner_tag()}.",
+                               suffix=".part" + path.suffix, dir=path.parent)
     os.close(fd)
     umask = os.umask(0)
     os.umask(umask)
@@ -61,13 +144,14 @@ def staged_output(out: str | Path):
     filesystem), on any error (or Ctrl-C / SIGTERM) remove it: the outputs of a command
     appear together or not at all, and an earlier run's set stays whole.
 
-    The staging folder is hidden (``.incomplete-XXXX``) and unique per run, so concurrent
-    runs into one folder do not mix their files.
+    The staging folder is hidden (``.incomplete-<host>-<pid>-XXXX``) and unique per run,
+    so concurrent runs into one folder do not mix their files, and one left by a killed
+    run is removed by the next (:func:`sweep_stale_partials`).
     """
     out = Path(out)
     created = [p for p in (out, *out.parents) if not p.exists()]
     out.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".incomplete-", dir=out))
+    stage = Path(tempfile.mkdtemp(prefix=f".incomplete-{_owner_tag()}-", dir=out))
     done = False
     try:
         yield stage

@@ -11,7 +11,9 @@ Errors: bad input (:class:`~yieldao.errors.InputError`), unreadable or unwritabl
 output folder (``--out``) is checked for writability before any work, and the whole
 configuration is validated key by key (:func:`yieldao.config.validate_config`). Ctrl-C
 ends with exit status 130 and SIGTERM with 143, both the same way: ``.part`` files
-removed, what was kept said (an interrupted sweep resumes on rerun). Any other exception
+removed, what was kept said (an interrupted sweep resumes on rerun); what a run killed
+outright (SIGKILL) left is removed by the next run into the same folder
+(:func:`yieldao._io.sweep_stale_partials`). Any other exception
 is a bug: one line ``internal error: ...; rerun with --debug and report it``, status 1.
 """
 from __future__ import annotations
@@ -24,7 +26,7 @@ import sys
 import threading
 
 from . import __version__
-from ._io import check_output_dir, staged_output
+from ._io import check_output_dir, staged_output, sweep_stale_partials
 from ._pool import DEFAULT_SCHEDULER, resolve_scheduler, start_worker_server
 from .config import config_to_toml, load_config
 from .defaults import POSITIVE
@@ -147,6 +149,11 @@ def _main(argv: list, terminated: list) -> int:
         cfg = load_config(args.config, list(args.overrides) + series_file_overrides(args))
         if getattr(args, "out", None):
             check_output_dir(args.out)
+        for folder in {getattr(args, "out", None), getattr(args, "cache", None)} - {None}:
+            gone = sweep_stale_partials(folder)      # what a killed run (SIGKILL) left
+            if gone:
+                print(f"{prog}: removed {len(gone)} partial file(s) or staging folder(s) "
+                      f"left in {folder} by an interrupted run", file=sys.stderr)
         args.final_out = getattr(args, "out", None)
         if getattr(args, "_staged", False) and args.out:
             # the command's outputs appear together or not at all (its caches, under
@@ -192,6 +199,8 @@ def series_file_overrides(args) -> list:
         out.append(f"series.file_frame_rate_hz={rate!r}")
     if getattr(args, "time_axis", None) is not None:
         out.append(f"series.file_time_axis={args.time_axis!r}")
+    if getattr(args, "override_frame_rate", False):
+        out.append("series.file_frame_rate_override=True")
     return out
 
 

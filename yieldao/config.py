@@ -72,13 +72,13 @@ def _coerce(group: str, name: str, default, value):
     key = f"{group}.{name}"
     try:
         if isinstance(default, bool):
-            if isinstance(value, str):
-                value = value.strip().lower() in ("1", "true", "yes", "on")
-            return bool(value)
+            return _coerce_bool(key, value)
         if isinstance(default, int):
             if isinstance(value, float) and not value.is_integer():
                 raise ValueError
-            return int(value)
+            out = int(value)
+            float(out)            # OverflowError past ~1.8e308: no range can hold it
+            return out
         if isinstance(default, float):
             return float(value)
         if isinstance(default, tuple):
@@ -91,10 +91,36 @@ def _coerce(group: str, name: str, default, value):
             return float(value)
     except InputError:
         raise
+    except OverflowError:
+        raise InputError(f"config key {key} = {_short(value)} is too large to be a number "
+                         "(at most ~1.8e308)") from None
     except (TypeError, ValueError):
-        raise InputError(f"config key {key} = {value!r} cannot be read as "
+        raise InputError(f"config key {key} = {_short(value)} cannot be read as "
                          f"{type(default).__name__}") from None
     return value
+
+
+#: The spellings of a boolean value a TOML file or ``--set`` may use (any case).
+_TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
+
+
+def _coerce_bool(key: str, value) -> bool:
+    """A TOML boolean, 0 / 1, or one of :data:`_TRUE` / :data:`_FALSE`; anything else
+    ("maybe", 2) is an error naming the key (it used to read as False)."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in _TRUE + _FALSE:
+        return value.strip().lower() in _TRUE
+    raise InputError(f"config key {key} = {_short(value)} is not a boolean: give true or "
+                     "false")
+
+
+def _short(value, limit: int = 40) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a 400-digit number on one line)."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit - 12]}...({len(text)} chars)"
 
 
 def _coerce_list(key: str, default: tuple, value) -> tuple:
@@ -117,7 +143,7 @@ def _coerce_list(key: str, default: tuple, value) -> tuple:
         try:
             if isinstance(v, bool):
                 raise ValueError
-            num = float(v)
+            num = float(v)            # OverflowError for a huge int: caught by _coerce
             if kind is int:
                 if not num.is_integer():
                     raise ValueError
@@ -160,7 +186,11 @@ def load_config(path: str | Path | None = None, overrides=()) -> Config:
         if not path.is_file():
             raise InputError(f"config file {str(path)!r} does not exist")
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_bytes().decode("utf-8"))
+        except UnicodeDecodeError as exc:
+            raise InputError(f"config file {str(path)!r} is not UTF-8 text (TOML files are "
+                             f"UTF-8): byte {exc.object[exc.start]:#04x} at offset "
+                             f"{exc.start}") from None
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
         for group, values in data.items():

@@ -436,6 +436,10 @@ class SeriesParams:
     #: one of two equal ones; "first", "last"). CLI: ``--frame-rate``, ``--time-axis``.
     file_frame_rate_hz: float | None = None
     file_time_axis: str = "auto"
+    #: A file that states its own frame rate and a ``file_frame_rate_hz`` that differs from
+    #: it: an error (false), or the given rate replaces the file's (true; e.g. a header
+    #: known to be wrong). CLI: ``--override-frame-rate``.
+    file_frame_rate_override: bool = False
 
     def pca_modes(self, name: str) -> int:
         """PCA modes of the series ``name``: ``n_modes_random`` for "random" (at least
@@ -617,6 +621,12 @@ class Range:
         return "finite"
 
 
+#: The largest pupil array any stage renders or propagates [px]: 4096 is twice the
+#: 2048-px check of the default design, the finest grid the coronagraph convergence was
+#: measured on (one 4096^2 complex128 field is 256 MiB, a band of them several GiB).
+MAX_PUPIL_NPIX = 4096
+#: The allowed values of a pupil-size key.
+PUPIL_NPIX = Range(8.0, float(MAX_PUPIL_NPIX))
 POSITIVE = Range(0.0, None, lo_open=True)
 NON_NEGATIVE = Range(0.0, None)
 AT_LEAST_ONE = Range(1.0, None)
@@ -657,17 +667,17 @@ CONFIG_RULES = {
         "lyot_inner_fraction": Range(0.0, 1.0, hi_open=True),
         "lyot_outer_fraction": FRACTION, "lyot_reference_diameter_m": POSITIVE,
         "dark_hole_inner_lod": NON_NEGATIVE, "dark_hole_outer_lod": POSITIVE,
-        "pupil_npix": Range(8.0, None), "sensitivity_pupil_npix": Range(8.0, None),
+        "pupil_npix": PUPIL_NPIX, "sensitivity_pupil_npix": PUPIL_NPIX,
         "image_sampling_px_per_lod": POSITIVE, "image_half_width_lod": POSITIVE,
         "fpm_sampling_px_per_lod": POSITIVE, "core_definition": CORE_DEFINITIONS,
         "core_radius_lod": POSITIVE, "throughput_max_separation_lod": POSITIVE,
         "throughput_step_lod": POSITIVE, "design_bandwidth_fraction": OPEN_FRACTION,
-        "design_n_wavelengths": AT_LEAST_ONE, "design_pupil_npix": Range(8.0, None),
+        "design_n_wavelengths": AT_LEAST_ONE, "design_pupil_npix": PUPIL_NPIX,
         "design_apodizer_npix": Range(2.0, None), "design_gap_padding": NON_NEGATIVE,
         "design_contrast": POSITIVE, "design_objective": DESIGN_OBJECTIVES,
         "design_image_sampling_px_per_lod": POSITIVE, "design_solver": DESIGN_SOLVERS},
     "series": {
-        "n_pixels": Range(8.0, None), "n_frames": Range(2.0, None),
+        "n_pixels": PUPIL_NPIX, "n_frames": Range(2.0, None),
         "sample_rate_hz": POSITIVE, "highpass_hz": NON_NEGATIVE,
         "highpass_order": AT_LEAST_ONE, "n_modes": AT_LEAST_ONE,
         "n_modes_random": AT_LEAST_ONE, "file_frame_rate_hz": POSITIVE,

@@ -60,7 +60,7 @@ import numpy as np
 from .._fourier import (SandwichOperator, centered_coords, fourier_matrix, from_batch_last,
                         to_batch_last)
 from .._raster import annulus_coverage, disk_coverage
-from ..defaults import LUVOIR_A_DIAMETER_M, MAS_PER_RAD, CoronagraphParams
+from ..defaults import LUVOIR_A_DIAMETER_M, MAS_PER_RAD, MAX_PUPIL_NPIX, CoronagraphParams
 from ..errors import InputError, check_finite, check_in_range, check_integer, check_positive
 
 __all__ = ["APLC", "make_aplc", "band_wavelengths_m", "fpm_radius_lod", "dark_hole_mask",
@@ -315,7 +315,7 @@ def make_aplc(pupil_transmission: np.ndarray, apodizer: np.ndarray | None = None
     if pupil.ndim != 2 or pupil.shape[0] != pupil.shape[1]:
         raise InputError(f"pupil_transmission must be a square 2-D array, got {pupil.shape}")
     n = pupil.shape[0]
-    check_integer("pupil size N", n, 8, 4096)
+    check_integer("pupil size N", n, 8, MAX_PUPIL_NPIX)
     check_in_range("pupil_transmission", pupil, 0.0, 1.0)
     if apodizer is None:
         apod = np.ones_like(pupil)

@@ -29,7 +29,8 @@ from .._pool import (init_worker, one_blas_thread, process_pool, resolve_schedul
 from ..errors import InputError
 from .store import ProductStore
 
-__all__ = ["scenario_label", "run_sweep", "check_scheduler_reachable", "process_pool",
+__all__ = ["scenario_label", "run_sweep", "check_scheduler", "check_scheduler_reachable",
+           "process_pool",
            "resolve_scheduler", "one_blas_thread", "reuse_freed_memory", "init_worker"]
 
 
@@ -52,19 +53,51 @@ def scenario_label(scenario) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "-" for c in label)[:80]
 
 
-def check_scheduler_reachable(address: str, timeout_s: float) -> None:
-    """Fail fast (one TCP connect within ``timeout_s``) when a Dask scheduler is not there."""
-    import socket
+#: The schedulers given by name (:func:`run_sweep`).
+LOCAL_SCHEDULERS = ("serial", "auto", "processes")
+#: The address schemes of a Dask scheduler.
+DASK_SCHEMES = ("tcp://", "tls://", "inproc://", "ucx://")
+
+
+def _host_port(address: str):
+    """(host, port) of a ``tcp://`` / ``tls://`` address, or an InputError."""
     from urllib.parse import urlsplit
-    if not address.startswith(("tcp://", "tls://")):
-        return
-    parts = urlsplit(address)
     try:
+        parts = urlsplit(address)
         host, port = parts.hostname, parts.port
-    except ValueError:
+    except ValueError:            # "tcp://[::1", a port out of 0-65535 or not a number
         host = port = None
-    if not host or not port:
-        raise InputError(f"scheduler address {address!r} must look like tcp://host:port")
+    if not host or not port or any(c.isspace() for c in host):
+        raise InputError(f"scheduler address {address!r} must look like tcp://host:port "
+                         "(port 1-65535)")
+    return host, port
+
+
+def check_scheduler(scheduler: str) -> str:
+    """``scheduler`` if it is one of :data:`LOCAL_SCHEDULERS` or a well-formed Dask
+    address (``tcp://host:port`` with a port in 1-65535, ``tls://``, ``inproc://``,
+    ``ucx://``), else an :class:`InputError` naming the allowed forms. The form only: see
+    :func:`check_scheduler_reachable` for whether a scheduler answers there."""
+    text = str(scheduler).strip()
+    if text in LOCAL_SCHEDULERS:
+        return text
+    if not text.startswith(DASK_SCHEMES):
+        raise InputError(f"scheduler {text!r} must be 'serial', 'auto', 'processes' or a "
+                         "Dask address such as tcp://127.0.0.1:8786")
+    if text.startswith(("tcp://", "tls://")):
+        _host_port(text)
+    return text
+
+
+def check_scheduler_reachable(address: str, timeout_s: float) -> None:
+    """Fail fast, before any work, when no Dask scheduler answers at a ``tcp://`` or
+    ``tls://`` ``address``: one TCP connect within ``timeout_s`` (a refused port or an
+    unknown host, named by its reason), then a client opened and closed (a service that
+    is not a Dask scheduler, :func:`_open_client`). Other values return at once."""
+    import socket
+    if not str(address).startswith(("tcp://", "tls://")):
+        return
+    host, port = _host_port(address)
     try:
         with socket.create_connection((host, port), timeout=timeout_s):
             pass
@@ -72,6 +105,25 @@ def check_scheduler_reachable(address: str, timeout_s: float) -> None:
         raise InputError(f"cannot reach the Dask scheduler at {address} within "
                          f"{timeout_s:g} s ({exc.strerror or exc}); start it with "
                          "`dask scheduler` or drop --scheduler to run serially") from None
+    _open_client(address, timeout_s).close()
+
+
+def _open_client(address: str, timeout_s: float):
+    """A ``distributed.Client`` of the scheduler at ``address``, or an InputError: a
+    refused or silent port (OSError, TimeoutError), and a service that is not a Dask
+    scheduler, whose answer distributed reads as a frame length (measured: MemoryError
+    "Unable to allocate 3.07 EiB"), are the user's input, not a bug."""
+    try:
+        from distributed import Client
+    except ImportError as exc:  # pragma: no cover
+        raise InputError("a Dask scheduler needs the 'distributed' package") from exc
+    try:
+        return Client(address, timeout=timeout_s)
+    except Exception as exc:
+        raise InputError(f"cannot connect to the Dask scheduler at {address} within "
+                         f"{timeout_s:g} s: {type(exc).__name__}: "
+                         f"{' '.join(str(exc).split())[:200]} (is a Dask scheduler "
+                         "listening there? start one with `dask scheduler`)") from None
 
 
 def _submit_all(todo, compute, scheduler, n_workers, connect_timeout_s=10.0):
@@ -102,23 +154,13 @@ def _submit_all(todo, compute, scheduler, n_workers, connect_timeout_s=10.0):
             raise
         pool.shutdown(wait=True)
         return
-    try:
-        from distributed import Client, as_completed
-    except ImportError as exc:  # pragma: no cover
-        raise InputError("a Dask scheduler needs the 'distributed' package") from exc
     own = isinstance(scheduler, str)
-    if own and not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
-        raise InputError(f"scheduler {scheduler!r} must be 'serial', 'auto', 'processes' or "
-                         "a Dask address such as tcp://127.0.0.1:8786")
     if own:
-        check_scheduler_reachable(scheduler, connect_timeout_s)
-        try:
-            client = Client(scheduler, timeout=connect_timeout_s)
-        except (OSError, TimeoutError) as exc:
-            raise InputError(f"cannot connect to the Dask scheduler at {scheduler} within "
-                             f"{connect_timeout_s:g} s ({exc})") from None
+        check_scheduler(scheduler)
+        client = _open_client(scheduler, connect_timeout_s)
     else:
         client = scheduler
+    from distributed import as_completed
     try:
         futures = client.map(compute, todo, pure=False)
         owner = {f.key: sc for f, sc in zip(futures, todo)}
@@ -158,8 +200,9 @@ def run_sweep(scenarios, compute, out_dir, *, scheduler=None, n_workers: int | N
     scenarios = list(scenarios)
     if n_workers is not None and (isinstance(n_workers, bool) or int(n_workers) < 1):
         raise InputError(f"n_workers = {n_workers!r} must be an integer >= 1")
-    if not connect_timeout_s > 0:
-        raise InputError(f"connect_timeout_s = {connect_timeout_s!r} must be > 0")
+    if not 0 < connect_timeout_s < float("inf"):
+        raise InputError(f"connect_timeout_s = {connect_timeout_s!r} must be finite and > 0 "
+                         "[s]")
     if len(set(map(_key, scenarios))) != len(scenarios):
         raise InputError("the sweep lists the same scenario twice")
     if isinstance(scheduler, str) and scheduler.startswith(("tcp://", "tls://")):

@@ -41,9 +41,10 @@ def get_series(name_or_path: str, config: Config = Config(), *, seed: int = 0,
 
     Synthetic series use ``config.series`` (frames, rate, pixels; the high-pass default
     of the case unless ``highpass_hz`` is given) on the pupil of ``config.telescope``. Files keep their data unless
-    ``highpass_hz`` is given; their frame rate is the file's, else ``sample_rate_hz``,
-    else ``config.series.file_frame_rate_hz``, and their time axis
-    ``config.series.file_time_axis``.
+    ``highpass_hz`` is given; their frame rate is ``sample_rate_hz``, else
+    ``config.series.file_frame_rate_hz``, else the file's (a given rate that differs from
+    the file's own is an error unless ``config.series.file_frame_rate_override``), and
+    their time axis ``config.series.file_time_axis``.
     """
     if highpass_hz is not None:
         check_in_range("highpass_hz", highpass_hz, 0.0, None)
@@ -67,6 +68,7 @@ def get_series(name_or_path: str, config: Config = Config(), *, seed: int = 0,
                          "existing file")
     rate = config.series.file_frame_rate_hz if sample_rate_hz is None else sample_rate_hz
     return load_opd_series(path, sample_rate_hz=rate, highpass_hz=highpass_hz or 0.0,
+                           override_file_rate=config.series.file_frame_rate_override,
                            time_axis=config.series.file_time_axis,
                            highpass_order=config.series.highpass_order)
 

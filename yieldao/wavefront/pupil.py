@@ -24,7 +24,7 @@ from astropy.io import fits
 
 from .._fitsmeta import fits_text
 from .._io import atomic_path, file_sha256
-from ..defaults import TelescopeParams
+from ..defaults import MAX_PUPIL_NPIX, TelescopeParams
 from .._raster import convex_polygon_coverage, open_area, overlap_matrix
 from ..errors import InputError, check_in_range, check_integer, check_positive
 from .products import Pupil
@@ -141,7 +141,7 @@ def make_pupil(n_pixels: int = 128, params: TelescopeParams = TelescopeParams(),
         Transmission in [0, 1] (open-area fraction) and ``segment_index`` (the segment
         covering most of each pixel's open area; -1 where no light falls).
     """
-    n = check_integer("n_pixels", n_pixels, 8, 4096)
+    n = check_integer("n_pixels", n_pixels, 8, MAX_PUPIL_NPIX)
     check_positive("strut_width_m", strut_width_m)
     if params.pupil_file:
         # a user's pupil is what its file holds: resampled by area, nothing added
@@ -358,7 +358,7 @@ def resample_pupil(pupil: Pupil, n_pixels: int) -> Pupil:
     """``pupil`` on ``n_pixels`` across the same width: the transmission resampled by
     area (each output pixel the mean of the input over its footprint), each output pixel's
     segment the one covering most of its open area (as :func:`make_pupil` labels)."""
-    n = check_integer("n_pixels", n_pixels, 8, 4096)
+    n = check_integer("n_pixels", n_pixels, 8, MAX_PUPIL_NPIX)
     if n == pupil.n_pixels:
         return pupil
     R = overlap_matrix(n, pupil.n_pixels)

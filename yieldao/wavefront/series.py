@@ -105,14 +105,22 @@ def _read_fits_cube(path: Path):
     return data, header, mask
 
 
-def _rate_from_header(header) -> float | None:
-    for key in ("RATE_HZ", "SAMPRATE", "FPS"):
-        if key in header:
-            return float(header[key])
-    for key in ("DT", "CDELT3"):
-        if key in header and float(header[key]) != 0:
-            return 1.0 / float(header[key])
-    return None
+def _rate_from_header(header, name: str) -> tuple[float, str] | tuple[None, None]:
+    """(frame rate [Hz], the card it came from) of a FITS header, or (None, None)."""
+    for key, invert in (("RATE_HZ", False), ("SAMPRATE", False), ("FPS", False),
+                        ("DT", True), ("CDELT3", True)):
+        if key not in header:
+            continue
+        value = header[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{name}: header card {key} = {value!r} must be a number "
+                             f"({'the frame interval [s]' if invert else 'frames per second'})")
+        if invert:
+            if value == 0:
+                continue
+            return 1.0 / float(value), f"header {key} = {value:g} s"
+        return float(value), f"header {key}"
+    return None, None
 
 
 def _orient(cube: np.ndarray, time_axis: str) -> np.ndarray:
@@ -134,15 +142,18 @@ def _orient(cube: np.ndarray, time_axis: str) -> np.ndarray:
 
 def load_opd_series(path, *, sample_rate_hz: float | None = None, time_axis: str = "auto",
                     mask=None, units: str | None = None, highpass_hz: float = 0.0,
-                    highpass_order: int = 2, name: str | None = None) -> OPDSeries:
+                    highpass_order: int = 2, name: str | None = None,
+                    override_file_rate: bool = False) -> OPDSeries:
     """Load an OPD time series from a FITS cube, ``.npy`` or ``.npz`` file.
 
     Parameters
     ----------
     path : str or Path
     sample_rate_hz : float, optional
-        Frame rate; required unless the file carries it (FITS header or an npz key
-        ``sample_rate_hz`` / ``sample_interval_s``).
+        Frame rate; required unless the file carries it (FITS header ``RATE_HZ``,
+        ``SAMPRATE``, ``FPS``, ``DT`` or ``CDELT3``, or an npz key ``sample_rate_hz`` /
+        ``sample_interval_s``). One that differs from the file's own rate (relative
+        difference > 1e-9) is an error unless ``override_file_rate``.
     time_axis : {"auto", "first", "last"}
         Position of the time axis; "auto" takes the axis that is not one of two equal ones.
     mask : (N, N) bool array, optional
@@ -155,16 +166,19 @@ def load_opd_series(path, *, sample_rate_hz: float | None = None, time_axis: str
         returned as stored). The paper ignores dynamics below ~1 Hz; pass 1.0 to follow it.
     highpass_order : int
     name : str, optional
+    override_file_rate : bool
+        Let ``sample_rate_hz`` replace a rate the file states (a header known to be
+        wrong); default False: a conflict is an :class:`~yieldao.errors.InputError`.
     """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"OPD series file {str(path)!r} does not exist")
-    header_rate = None
+    header_rate, rate_source = None, None
     file_mask = None
     suffix = "".join(path.suffixes[-2:]).lower() if path.suffix == ".gz" else path.suffix.lower()
     if suffix in (".fits", ".fit", ".fts", ".fits.gz"):
         cube, header, file_mask = _read_fits_cube(path)
-        header_rate = _rate_from_header(header)
+        header_rate, rate_source = _rate_from_header(header, path.name)
         if units is None and "BUNIT" in header:
             units = str(header["BUNIT"]).strip().lower()
         if str(header.get("TAXIS", "")).lower() in ("first", "last") and time_axis == "auto":
@@ -190,9 +204,10 @@ def load_opd_series(path, *, sample_rate_hz: float | None = None, time_axis: str
                 if "mask" in keys:
                     file_mask = data["mask"].astype(bool)
                 if "sample_rate_hz" in keys:
-                    header_rate = float(data["sample_rate_hz"])
+                    header_rate, rate_source = float(data["sample_rate_hz"]), "key sample_rate_hz"
                 elif "sample_interval_s" in keys:
                     header_rate = 1.0 / float(data["sample_interval_s"])
+                    rate_source = "key sample_interval_s"
                 if units is None and "units" in keys:
                     units = str(data["units"])
         except InputError:
@@ -216,6 +231,16 @@ def load_opd_series(path, *, sample_rate_hz: float | None = None, time_axis: str
                          f"{cube.dtype}; convert it (e.g. cube.astype(np.float32)) and give "
                          "its units (FITS BUNIT or npz key 'units': m, um, nm, pm)")
     cube = _orient(np.asarray(cube), time_axis)
+    if header_rate is not None and not (np.isfinite(header_rate) and header_rate > 0):
+        raise InputError(f"{path.name}: its frame rate ({rate_source}) = {header_rate!r} Hz "
+                         "must be finite and > 0")
+    if (sample_rate_hz is not None and header_rate is not None and not override_file_rate
+            and not np.isclose(sample_rate_hz, header_rate, rtol=1e-9, atol=0)):
+        raise InputError(f"{path.name} states its frame rate, {header_rate:g} Hz "
+                         f"({rate_source}), and {sample_rate_hz:g} Hz was given (--frame-rate "
+                         "or series.file_frame_rate_hz): drop the given rate to use the "
+                         "file's, or add --override-frame-rate (config "
+                         "series.file_frame_rate_override = true) to use it instead")
     rate = sample_rate_hz if sample_rate_hz is not None else header_rate
     if rate is None:
         raise InputError(f"{path.name}: the frame rate is not in the file; give it: "

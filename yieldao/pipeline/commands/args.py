@@ -16,6 +16,7 @@ from tqdm.auto import tqdm
 
 from ...defaults import FRACTION, POSITIVE, TELESCOPE_PRESETS, TIME_AXES, parse_magnitudes
 from ...errors import InputError
+from ..sweep import check_scheduler
 from ..telescopes import is_pupil_file
 
 
@@ -28,6 +29,30 @@ def positive_int(text) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
     return value
+
+
+def positive_seconds(text) -> float:
+    """argparse type: a finite number of seconds > 0 (e.g. ``--scheduler-timeout``)."""
+    try:
+        value = float(str(text).strip())
+    except ValueError:
+        value = float("nan")
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got "
+                                         f"{text!r}")
+    return value
+
+
+def scheduler_name(text) -> str:
+    """argparse type: 'serial', 'auto', 'processes' or a well-formed Dask address
+    (:func:`yieldao.pipeline.sweep.check_scheduler`; reachability is checked later)."""
+    try:
+        return check_scheduler(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+scheduler_name.__name__ = "scheduler"
 
 
 def _list_type(cast, one: str, many: str, example: str, low=None, rule=None):
@@ -129,11 +154,11 @@ def add_scheduler_arguments(p, default, timeout: bool = True) -> None:
     ``--workers`` and, with ``timeout``, ``--scheduler-timeout``: the same options in
     every command that runs a sweep (:func:`yieldao.pipeline.sweep.run_sweep`)."""
     what = "serial" if default is None else "local processes on a multi-core machine"
-    p.add_argument("--scheduler", default=default,
+    p.add_argument("--scheduler", default=default, type=scheduler_name,
                    help=f"'auto', 'serial', 'processes' (a local pool) or a Dask scheduler "
                         f"address tcp://host:port (default: {what})")
     if timeout:
-        p.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
+        p.add_argument("--scheduler-timeout", type=positive_seconds, default=10.0, metavar="S",
                        help="seconds to wait for a Dask scheduler before giving up "
                             "(default 10)")
     p.add_argument("--workers", type=positive_int, default=None,
@@ -187,7 +212,11 @@ def add_series_file_arguments(p) -> None:
     command that reads one (config ``series.file_frame_rate_hz``, ``series.file_time_axis``;
     ``--rate(s)`` is always the AO loop rate)."""
     p.add_argument("--frame-rate", type=float, default=None, metavar="HZ",
-                   help="frame rate [Hz] of a series file that does not carry it")
+                   help="frame rate [Hz] of a series file that does not carry it (one that "
+                        "differs from the file's own is an error, see --override-frame-rate)")
+    p.add_argument("--override-frame-rate", action="store_true",
+                   help="--frame-rate replaces the rate the series file states (config "
+                        "series.file_frame_rate_override)")
     p.add_argument("--time-axis", choices=TIME_AXES, default=None,
                    help="position of a series file's time axis (default auto)")
 

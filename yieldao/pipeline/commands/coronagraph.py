@@ -20,7 +20,7 @@ from ..._fitsmeta import file_provenance
 from ..._io import atomic_path, atomic_write_bytes
 from .args import (Steps, add_progress_argument, add_telescope_argument, final_out,
                    positive_int)
-from ...defaults import PM, table1_rows
+from ...defaults import MAX_PUPIL_NPIX, PM, table1_rows
 from ...errors import InputError, check_integer
 from ...wavefront.io import read_spatial_modes_fits
 from ...wavefront.pca import pca_decompose
@@ -90,7 +90,7 @@ def run(args, config) -> int:
     params = config.coronagraph
     if args.pupil_npix is not None:
         params = dataclasses.replace(params, pupil_npix=int(args.pupil_npix))
-    check_integer("--pupil-npix", params.pupil_npix, 8, 8192)
+    check_integer("--pupil-npix", params.pupil_npix, 8, MAX_PUPIL_NPIX)
     out = Path(args.out)
     # one tick per step: inputs, apodizer, E0 + dE_i + throughput (the long one: one
     # propagation per mode and wavelength), FITS product, tables, figures

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ..._pool import DEFAULT_SCHEDULER
 from .args import add_progress_argument, add_scheduler_arguments, add_telescope_argument
+from ..sweep import check_scheduler_reachable
 from ..telescopes import apply_telescope
 from ..demo import DemoSettings, run_demo
 
@@ -30,6 +31,7 @@ def add_arguments(p):
 
 def run(args, config) -> int:
     config = apply_telescope(args, config)
+    check_scheduler_reachable(args.scheduler, 10.0)      # a Dask address: before any work
     s = DemoSettings.full() if args.full else DemoSettings()
     s = dataclasses.replace(s, seed=args.seed, scheduler=args.scheduler, n_workers=args.workers,
                             stability=args.stability)
