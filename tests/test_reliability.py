@@ -198,3 +198,85 @@ def test_sigterm_ends_like_ctrl_c(tmp_path):
     assert "Traceback" not in err
     left = [p.name for p in out.rglob("*")] if out.exists() else []
     assert not [n for n in left if n.endswith(".part") or n.startswith(".incomplete")], left
+
+
+# ----------------------------------------------------------------------------- user pupil files (issue 36)
+def _pupil_file(path, edit=None, n=64):
+    """LUVOIR-B's pupil at ``n`` px as a user's file, its primary header (and arrays)
+    changed by ``edit(hdul)``."""
+    from yieldao.defaults import TELESCOPE_PRESETS
+    from yieldao.wavefront.pupil import make_pupil, write_pupil_fits
+    write_pupil_fits(make_pupil(n, TELESCOPE_PRESETS["luvoir-b"]), path, off_axis=True)
+    if edit is not None:
+        with fits.open(path, mode="update") as hdul:
+            edit(hdul)
+    return path
+
+
+def _one_line_error(capsys, *needles):
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("yieldao telescopes: error: "), err
+    assert "Traceback" not in err and "internal error" not in err
+    for needle in needles:
+        assert needle in err, (needle, err)
+    return err
+
+
+def _set(card, value):
+    def edit(hdul):
+        hdul[0].header[card] = value
+    return edit
+
+
+def _dark_segment(hdul):
+    seg = hdul["SEGMENTS"].data
+    hdul[0].data[seg == 7] = 0.0          # segment 7 labelled but no light on it
+
+
+@pytest.mark.parametrize("edit, needles", [
+    (_set("DIAMETER", 8e6), ["DIAMETER", "8e+06", "[0.5, 100] m"]),
+    (_set("DIAMETER", "eight"), ["DIAMETER", "'eight'", "not a number"]),
+    (_set("INSCRIBD", "wide"), ["INSCRIBD", "'wide'", "not a number"]),
+    (_set("SEGRAD", -0.5), ["SEGRAD", "-0.5"]),
+    (_set("OFFAXIS", "maybe"), ["OFFAXIS", "'maybe'", "not a boolean"]),
+    (_set("OFFAXIS", 2), ["OFFAXIS", "not a boolean"]),
+    (_dark_segment, ["SEGMENTS", "segment 7", "no open pixel"]),
+    # the array is 8 m wide, its pupil 8 m across: a stated 9 m is not that raster
+    (_set("CIRCUMD", 9.0), ["CIRCUMD", "9 m"]),
+    # DIAMETER read as the pupil's diameter on a 10 % padded array shrinks every length
+    # of the raster by 10 %: the stated inscribed diameter no longer fits it
+    (_set("INSCRIBD", 6.7 * 1.1), ["INSCRIBD", "7.37 m", "array's width"]),
+], ids=["DIAMETER-8e6", "DIAMETER-text", "INSCRIBD-text", "SEGRAD-negative", "OFFAXIS-maybe",
+        "OFFAXIS-2", "dark-segment", "CIRCUMD-off", "INSCRIBD-off"])
+def test_a_bad_pupil_file_card_is_one_line_naming_the_file_and_card(tmp_path, capsys, edit,
+                                                                     needles):
+    path = _pupil_file(tmp_path / "pupil.fits", edit)
+    assert main(["telescopes", "--telescope", str(path), "--pupil-npix", "64"]) == 2
+    err = _one_line_error(capsys, "pupil.fits", *needles)
+    assert "telescope." not in err          # not a configuration key the user never set
+
+
+def test_a_truncated_pupil_file_is_one_line_naming_the_file(tmp_path, capsys):
+    whole = _pupil_file(tmp_path / "whole.fits").read_bytes()
+    for cut in (0.5, 0.9):
+        path = tmp_path / f"cut{cut}.fits"
+        path.write_bytes(whole[:int(len(whole) * cut)])
+        assert main(["telescopes", "--telescope", str(path), "--pupil-npix", "64"]) == 2
+        _one_line_error(capsys, path.name, "not a readable pupil FITS file", "truncated")
+
+
+@pytest.mark.parametrize("value, off_axis", [(True, True), (False, False), ("F", False),
+                                             ("false", False), (" T ", True), (0, False),
+                                             (1, True)])
+def test_offaxis_reads_a_fits_logical_and_its_unambiguous_spellings(tmp_path, value,
+                                                                     off_axis):
+    from yieldao.wavefront.pupil import telescope_from_pupil_file
+    path = _pupil_file(tmp_path / "p.fits", _set("OFFAXIS", value))
+    assert telescope_from_pupil_file(path).off_axis is off_axis
+
+
+def test_a_numeric_string_card_is_read_as_its_number(tmp_path):
+    from yieldao.wavefront.pupil import telescope_from_pupil_file
+    path = _pupil_file(tmp_path / "p.fits", _set("INSCRIBD", "6.70"))
+    assert telescope_from_pupil_file(path).inscribed_diameter_m == 6.7   # float("6.70")

@@ -37,7 +37,7 @@ from .defaults import Config
 from .errors import InputError
 
 __all__ = ["CONFIG_EXTNAME", "config_hdu", "config_text", "file_provenance", "fits_date",
-           "read_fits_config", "stamp_header"]
+           "header_bool", "header_float", "read_fits_config", "stamp_header"]
 
 #: Name of the extension holding the configuration TOML.
 CONFIG_EXTNAME = "CONFIG"
@@ -189,3 +189,62 @@ def read_fits_config(path) -> str:
         raise InputError(f"{path.name}: the {CONFIG_EXTNAME} text does not match its "
                          "CFGSHA checksum (edited or corrupt)")
     return text
+
+
+def header_float(header, card: str, source, low: float, high: float, unit: str = "",
+                 default=None, *, low_inclusive: bool = True):
+    """The number of a user's FITS header card ``card``, checked to lie in [low, high]
+    ((low, high] when not ``low_inclusive``; ``default`` when the card is absent).
+
+    A FITS integer or real is taken as it is, a string only when it reads fully as a
+    number (``'8.0'``); a boolean, a non-numeric string or a value outside the range is an
+    :class:`~yieldao.errors.InputError` naming ``source`` (the file), the card, its value
+    and the range.
+    """
+    if card not in header:
+        return default
+    value = header[card]
+    number = None
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+            value, (bool, np.bool_)):
+        number = float(value)
+    elif isinstance(value, str):
+        try:
+            number = float(value.strip())
+        except ValueError:
+            number = None
+    u = f" {unit}" if unit else ""
+    interval = f"{'[' if low_inclusive else '('}{low:g}, {high:g}]{u}"
+    if number is None or not np.isfinite(number):
+        raise InputError(f"{source}: header {card} = {value!r} is not a number (a FITS "
+                         f"real{' in' + u if u else ''}, allowed range {interval})")
+    if not ((low <= number) if low_inclusive else (low < number)) or number > high:
+        raise InputError(f"{source}: header {card} = {number:g}{u} is outside the allowed "
+                         f"range {interval}")
+    return number
+
+
+#: String forms of a boolean card read as the FITS logical they spell.
+_BOOL_STRINGS = {"T": True, "TRUE": True, "F": False, "FALSE": False}
+
+
+def header_bool(header, card: str, source, default: bool) -> bool:
+    """The truth value of a user's FITS header card ``card`` (``default`` when absent).
+
+    A FITS logical (``T`` / ``F``) is taken as it is; the unambiguous other forms -- the
+    strings ``'T'``, ``'F'``, ``'true'``, ``'false'`` (any case) and the integers 0 and 1
+    -- are read as the logical they spell. Anything else (``'maybe'``, ``2``, ``0.5``) is
+    an :class:`~yieldao.errors.InputError` naming ``source``, the card and its value: a
+    string is never true merely for being non-empty.
+    """
+    if card not in header:
+        return bool(default)
+    value = header[card]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().upper() in _BOOL_STRINGS:
+        return _BOOL_STRINGS[value.strip().upper()]
+    raise InputError(f"{source}: header {card} = {value!r} is not a boolean (a FITS logical "
+                     "T or F; also read: 'T', 'F', 'true', 'false', 0, 1)")

@@ -212,12 +212,16 @@ def annulus_coverage(centers: np.ndarray, inner: float, outer: float,
                    0.0, 1.0)
 
 
-def overlap_matrix(n_out: int, n_in: int) -> np.ndarray:
-    """R (n_out, n_in): fraction of output pixel i covered by input pixel j when two grids
-    span the same width (rows sum to 1); ``R @ image @ R.T`` is the area-weighted
-    resampling of a square image."""
+def overlap_matrix(n_out: int, n_in: int, in_width: float = 1.0) -> np.ndarray:
+    """R (n_out, n_in): fraction of output pixel i covered by input pixel j when two
+    centred grids span the same width (rows sum to 1) or, with ``in_width``, an input grid
+    ``in_width`` times as wide as the output's (rows sum to 1 where the input covers the
+    output pixel, and the input's area outside the output grid is dropped); ``R @ image @
+    R.T`` is the area-weighted resampling of a square image."""
     edges_out = np.linspace(0.0, 1.0, n_out + 1)
     edges_in = np.linspace(0.0, 1.0, n_in + 1)
+    if in_width != 1.0:
+        edges_in = 0.5 + (edges_in - 0.5) * in_width
     lo = np.maximum(edges_out[:-1, None], edges_in[None, :-1])
     hi = np.minimum(edges_out[1:, None], edges_in[None, 1:])
     return np.clip(hi - lo, 0.0, None) * n_out

@@ -49,7 +49,7 @@ import numpy as np
 from .._io import atomic_write_bytes
 from ..defaults import TELESCOPE_PRESETS, CoronagraphParams, TelescopeParams
 from ..errors import InputError
-from ..wavefront.pupil import make_pupil
+from ..wavefront.pupil import make_pupil, pupil_file_sampling
 from .aplc import band_wavelengths_m, dark_hole_mask, fpm_radius_lod, make_aplc
 from .apodizer import resample_area, write_apodizer
 from .apodizer_design import design_apodizer
@@ -58,7 +58,7 @@ from .throughput import core_throughput
 __all__ = ["RECIPES", "DEFAULT_RECIPE", "telescope_geometry", "OFF_AXIS_LYOT_STOP",
            "HWO_LYOT_STOP", "MAX_2N_RATIO", "GEOMETRY_KEYS", "design_params",
            "luvoir_pupil_transmission", "measure", "evaluate_design", "verify_design",
-           "inner_working_angle_lod"]
+           "verification_text", "inner_working_angle_lod"]
 
 #: A design ships only if its static dark-hole mean at twice the design sampling is
 #: within this factor of the value at the design sampling (issue 25).
@@ -239,9 +239,27 @@ def verify_design(apodizer: np.ndarray, params: CoronagraphParams, n_pixels: int
     sampling (a design at a 2.2e-10 bound gave 8.8e-11 at 3 px per lambda0/D, 9.7e-11 at
     6 and 1.0e-10 at 12: bright narrow features at the dark-hole edges between the
     samples).
+
+    A user's pupil file (``telescope.pupil_file``) with fewer than 2 ``n_pixels`` across
+    its circumscribed diameter has no finer pupil to check the design on: a model at 2N
+    would only replicate the file's pixels. The check is then not performed
+    (``performed`` false, ``passed`` None, ``reason`` saying why); the dark hole at
+    ``n_pixels`` is still measured.
     """
     kw = dict(telescope=telescope)
     at_n = evaluate_design(apodizer, params, n_pixels, throughput_lod=(10.0,), **kw)
+    own = pupil_file_sampling(telescope)
+    if own is not None and 2 * n_pixels > own:
+        return {"pupil_npix": n_pixels, "static_mean_n": at_n["mean_dark_hole_contrast"],
+                "static_mean_2n": None, "static_mean_2n_fine_image": None,
+                "image_sampling_px_per_lod": params.image_sampling_px_per_lod,
+                "ratio_2n": None, "target_mean": target_mean, "max_ratio": max_ratio,
+                "core_throughput_10lod": at_n["core_throughput_0p7lod_at_10lod"],
+                "performed": False, "passed": None,
+                "reason": f"the pupil file has {own} px across its "
+                          f"{telescope.circumscribed_diameter_m:.4g} m, so a {2 * n_pixels}-px "
+                          "pupil only replicates its pixels; write the pupil at >= "
+                          f"{2 * n_pixels} px across to check the design at 2N"}
     at_2n = evaluate_design(apodizer, params, 2 * n_pixels, throughput_lod=(), **kw)
     fine = dataclasses.replace(params, image_sampling_px_per_lod=image_factor
                                * params.image_sampling_px_per_lod)
@@ -254,7 +272,18 @@ def verify_design(apodizer: np.ndarray, params: CoronagraphParams, n_pixels: int
             "fine_image_sampling_px_per_lod": fine.image_sampling_px_per_lod,
             "ratio_2n": float(ratio), "target_mean": target_mean, "max_ratio": max_ratio,
             "core_throughput_10lod": at_n["core_throughput_0p7lod_at_10lod"],
+            "performed": True,
             "passed": bool(max(means) <= target_mean and ratio <= max_ratio)}
+
+
+def verification_text(check: dict) -> str:
+    """One line of a :func:`verify_design` record: the dark-hole means at N and 2N and
+    passed / FAILED, or "not performed" and why."""
+    head = f"static dark-hole mean {check['static_mean_n']:.3g} at {check['pupil_npix']} px"
+    if not check.get("performed", True):
+        return f"{head}; check at {2 * check['pupil_npix']} px not performed: {check['reason']}"
+    return (f"{head}, {check['static_mean_2n']:.3g} at {2 * check['pupil_npix']} px "
+            f"({'passed' if check['passed'] else 'FAILED'}; target {check['target_mean']:.2g})")
 
 
 def _throughput_curve(apodizer: np.ndarray, params: CoronagraphParams,

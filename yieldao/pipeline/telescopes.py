@@ -15,6 +15,9 @@ other commands take it as ``--set coronagraph.apodizer=DIR/apodizer.fits``.
 from __future__ import annotations
 
 import dataclasses
+import re
+import shlex
+from pathlib import Path
 
 from ..config import validate_config
 from ..coronagraph.apodizer import SHIPPED_APODIZERS
@@ -23,7 +26,8 @@ from ..defaults import TELESCOPE_PRESETS, Config, CoronagraphParams
 from ..errors import InputError
 from ..wavefront.pupil import telescope_from_pupil_file
 
-__all__ = ["telescope_recipe", "with_telescope", "apply_telescope", "is_pupil_file"]
+__all__ = ["telescope_recipe", "with_telescope", "apply_telescope", "is_pupil_file",
+           "design_command"]
 
 
 def is_pupil_file(name: str) -> bool:
@@ -39,6 +43,14 @@ def telescope_recipe(name: str) -> str | None:
                 and r["params"].get("bandwidth_fraction", 0.20) == 0.20:
             return recipe
     return None
+
+
+def design_command(telescope: str, out: str) -> str:
+    """The command line that designs (and verifies) an APLC for ``telescope`` into the
+    folder ``out``, as a user types it (the LP with the ``coronagraph.design_*`` defaults;
+    series B supplies the modes of its sensitivities)."""
+    return (f"yieldao coronagraph --telescope {shlex.quote(str(telescope))} --design "
+            f"--series B --out {shlex.quote(str(out))}")
 
 
 def with_telescope(config: Config, name: str, *, design: bool = False) -> Config:
@@ -61,10 +73,11 @@ def with_telescope(config: Config, name: str, *, design: bool = False) -> Config
             k: v for k, v in telescope_geometry(tel).items()
             if getattr(config.coronagraph, k) == getattr(base, k)})
         if coro.apodizer in SHIPPED_APODIZERS and not design:
+            out = re.sub(r"\.fits?(\.gz)?$", "", Path(name).name, flags=re.I) + "-aplc"
             raise InputError(
                 f"--telescope {name}: a user pupil has no shipped coronagraph; design one "
-                f"with `yieldao coronagraph --telescope {name} --design --out DIR` and "
-                "give it as --set coronagraph.apodizer=DIR/apodizer.fits")
+                f"with `{design_command(name, out)}` and give it as --set "
+                f"coronagraph.apodizer={shlex.quote(out + '/apodizer.fits')}")
         return _replace_telescope(config, tel, coro)
     if name not in TELESCOPE_PRESETS:
         raise InputError(f"--telescope {name!r}: not a preset or a pupil FITS file; known: "
@@ -78,7 +91,7 @@ def with_telescope(config: Config, name: str, *, design: bool = False) -> Config
             coro = design_params(recipe, config.coronagraph)
         else:
             raise InputError(f"--telescope {name}: no coronagraph is shipped for it yet; "
-                             f"design one: yieldao coronagraph --telescope {name} --design")
+                             f"design one: {design_command(name, f'{name}-aplc')}")
     return _replace_telescope(config, tel, coro)
 
 

@@ -24,7 +24,9 @@ class Pupil:
     segment_centers_m : (n_segments, 2) float64
         (x, y) of each segment centre [m]; row k is segment k.
     pixel_scale_m : float
-        Pixel pitch [m]; the array spans ``N * pixel_scale_m`` = the circumscribed diameter.
+        Pixel pitch [m]; the array spans ``N * pixel_scale_m`` = the circumscribed diameter
+        (every pupil a model uses; a padded pupil file's own raster,
+        :func:`~yieldao.wavefront.pupil.read_pupil_fits`, is wider).
     segment_circumradius_m : float
         Centre-to-vertex distance of a segment [m] (normalises segment tip/tilt).
     name : str
@@ -55,7 +57,8 @@ class Pupil:
 
     @property
     def diameter_m(self) -> float:
-        """Width of the array [m] (the circumscribed diameter for LUVOIR-A)."""
+        """Width of the array [m] (the circumscribed diameter, but for a padded file's own
+        raster)."""
         return self.n_pixels * self.pixel_scale_m
 
     @property

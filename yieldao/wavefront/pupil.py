@@ -16,13 +16,14 @@ below at +-12.7 deg from vertical, 0.15 m wide (LUVOIR-A aperture file, M. Bolca
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 from astropy.io import fits
 
-from .._fitsmeta import fits_text
+from .._fitsmeta import fits_text, header_bool, header_float
 from .._io import atomic_path, file_sha256
 from ..defaults import TelescopeParams
 from .._raster import convex_polygon_coverage, open_area, overlap_matrix
@@ -31,8 +32,10 @@ from .products import Pupil
 
 __all__ = ["segment_centers", "luvoir_a_segment_centers", "make_pupil", "make_luvoir_a_pupil",
            "segment_rigid_body_basis", "segment_vertices", "strut_polygons",
-           "inscribed_diameter_m", "measured_inscribed_diameter_m", "write_pupil_fits",
-           "read_pupil_fits", "telescope_from_pupil_file", "resample_pupil", "PupilSamplingWarning"]
+           "inscribed_diameter_m", "measured_inscribed_diameter_m",
+           "measured_circumscribed_diameter_m", "write_pupil_fits", "read_pupil_fits",
+           "telescope_from_pupil_file", "pupil_file_sampling", "resample_pupil",
+           "PupilSamplingWarning", "PUPIL_WIDTH_RANGE_M", "INSCRIBED_TOLERANCE"]
 
 
 def segment_centers(params: TelescopeParams = TelescopeParams()) -> np.ndarray:
@@ -254,19 +257,37 @@ def inscribed_diameter_m(params: TelescopeParams = TelescopeParams(),
     return float(2 * lo.min())
 
 
+#: Allowed range of a pupil file's ``DIAMETER`` (the array's width) [m]: from a small
+#: laboratory or sounding-rocket pupil to well beyond any space telescope planned.
+PUPIL_WIDTH_RANGE_M = (0.5, 100.0)
+#: Largest relative difference between a file's stated ``INSCRIBD`` and the inscribed
+#: diameter measured on its raster: a stated value rounded as a report rounds it (LUVOIR-B:
+#: 6.7 m stated, 6.72 m measured) passes; a ``DIAMETER`` read as the pupil's diameter on a
+#: padded array (every length off by the padding, ~5-10 %) does not.
+INSCRIBED_TOLERANCE = 0.02
+
+
 def write_pupil_fits(pupil: Pupil, path, *, inscribed_diameter_m: float | None = None,
-                     off_axis: bool | None = None) -> "Path":
-    """Write a pupil as FITS: primary = transmission (N x N), ``SEGMENTS`` = the segment
-    index map (int16, -1 outside), header ``DIAMETER`` [m] (the array's width) and
-    ``SEGRAD`` [m] (segment circumradius), and when given ``INSCRIBD`` [m] and
-    ``OFFAXIS``; :func:`read_pupil_fits` reads it back and
-    :func:`telescope_from_pupil_file` makes a telescope of it."""
+                     off_axis: bool | None = None,
+                     circumscribed_diameter_m: float | None = None) -> "Path":
+    """Write a pupil in the pupil file format of :func:`read_pupil_fits`.
+
+    Primary HDU = the transmission (N x N float64), extension ``SEGMENTS`` = the segment
+    index map (int16, -1 outside); header ``DIAMETER`` [m] = the array's width
+    (``pupil.diameter_m``), ``SEGRAD`` [m] = the segment circumradius, ``PUPNAME``, and
+    when given ``INSCRIBD`` [m], ``CIRCUMD`` [m] (the circumscribed diameter, for a pupil
+    drawn on a padded array) and ``OFFAXIS`` (a FITS logical).
+    :func:`telescope_from_pupil_file` makes a telescope of the file.
+    """
     prim = fits.PrimaryHDU(np.asarray(pupil.transmission, np.float64))
     prim.header["DIAMETER"] = (float(pupil.diameter_m), "[m] width of the pupil array")
     prim.header["SEGRAD"] = (float(pupil.segment_circumradius_m), "[m] segment circumradius")
     prim.header["PUPNAME"] = fits_text(pupil.name)
     if inscribed_diameter_m is not None:
         prim.header["INSCRIBD"] = (float(inscribed_diameter_m), "[m] inscribed diameter")
+    if circumscribed_diameter_m is not None:
+        prim.header["CIRCUMD"] = (float(circumscribed_diameter_m),
+                                  "[m] circumscribed diameter (D of lambda/D)")
     if off_axis is not None:
         prim.header["OFFAXIS"] = (bool(off_axis), "unobscured, no supports in the beam")
     seg = fits.ImageHDU(np.asarray(pupil.segment_index, np.int16), name="SEGMENTS")
@@ -276,31 +297,74 @@ def write_pupil_fits(pupil: Pupil, path, *, inscribed_diameter_m: float | None =
 
 
 def read_pupil_fits(path, diameter_m: float | None = None) -> Pupil:
-    """A user's pupil: FITS transmission (primary HDU, values in [0, 1], square) and a
-    segment index map (extension ``SEGMENTS``: integers, -1 where no light falls, each
-    segment one label 0..n-1). ``DIAMETER`` in the header (or ``diameter_m``) is the
-    array's width [m]. Segment centres are the transmission-weighted centroids; the
-    circumradius is ``SEGRAD`` or that of a hexagon of the mean segment area."""
+    """A user's pupil file, on the file's own grid.
+
+    The file format (``--telescope FILE``; :func:`write_pupil_fits` writes it):
+
+    * primary HDU: the amplitude transmission, a square N x N image of values in [0, 1]
+      (grey where a pixel is partly open), centred on the array's centre (between the two
+      middle pixels of an even N, as hcipy's ``make_pupil_grid`` and FALCO's
+      ``'interpixel'`` centring place it);
+    * extension ``SEGMENTS``: an N x N integer map of the segment of each pixel, -1 where
+      no light falls, the segments labelled 0..n-1, each with some light;
+    * ``DIAMETER`` [m] (required, :data:`PUPIL_WIDTH_RANGE_M`): the **array's width**, N
+      times the pixel pitch. The pupil may be drawn on a padded array (hcipy and FALCO
+      pupils usually are): its circumscribed diameter is then smaller than ``DIAMETER``
+      and is measured on the raster (:func:`telescope_from_pupil_file`);
+    * ``SEGRAD`` [m] (optional, in (0, ``DIAMETER``]): the segment circumradius (centre
+      to vertex; default: that of a hexagon of the mean segment area);
+    * ``INSCRIBD``, ``CIRCUMD`` [m] and ``OFFAXIS`` (optional): read by
+      :func:`telescope_from_pupil_file`.
+
+    ``diameter_m`` replaces the header's ``DIAMETER``. Segment centres are the
+    transmission-weighted centroids. A file that breaks any rule above is an
+    :class:`~yieldao.errors.InputError` naming the file and the card or extension.
+
+    Returns
+    -------
+    Pupil
+        The file's raster; ``diameter_m`` is the array's width.
+    """
+    return _read_pupil_file(path, diameter_m)[0]
+
+
+def _read_pupil_file(path, diameter_m: float | None = None) -> tuple[Pupil, dict]:
+    """(pupil on the file's grid, its validated optional header cards)."""
     path = str(path)
+    caught = []
     try:
-        with fits.open(path) as hdul:
-            t = np.asarray(hdul[0].data, float)
-            header = hdul[0].header
-            if "SEGMENTS" not in hdul:
-                raise InputError(f"{path}: no SEGMENTS extension (the segment index map)")
-            index = np.asarray(hdul["SEGMENTS"].data)
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{path}: not a readable pupil FITS file ({exc})") from None
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with fits.open(path, memmap=False) as hdul:
+                header = hdul[0].header.copy()
+                t = np.asarray(hdul[0].data, float)
+                index = np.asarray(hdul["SEGMENTS"].data) if "SEGMENTS" in hdul else None
+    except Exception as exc:  # astropy raises OSError, TypeError (truncated), ValueError...
+        told = "".join(f"; {w.message}" for w in caught)
+        raise InputError(f"{path}: not a readable pupil FITS file ({type(exc).__name__}: "
+                         f"{exc}{told})") from None
+    for w in caught:
+        warnings.warn(w.message, w.category, stacklevel=3)
+    if index is None:
+        raise InputError(f"{path}: no SEGMENTS extension (the segment index map)")
     if t.ndim != 2 or t.shape[0] != t.shape[1]:
-        raise InputError(f"{path}: the transmission must be a square image, got {t.shape}")
+        raise InputError(f"{path}: the transmission (primary HDU) must be a square image, "
+                         f"got shape {t.shape}")
     if not np.all(np.isfinite(t)) or t.min() < 0 or t.max() > 1:
-        raise InputError(f"{path}: the transmission must be finite and in [0, 1]")
+        raise InputError(f"{path}: the transmission (primary HDU) must be finite and in "
+                         "[0, 1]")
     if index.shape != t.shape or index.dtype.kind not in "iu":
-        raise InputError(f"{path}: SEGMENTS must be an integer map of shape {t.shape}")
-    d = diameter_m if diameter_m is not None else header.get("DIAMETER")
-    if d is None or not np.isfinite(float(d)) or float(d) <= 0:
-        raise InputError(f"{path}: the pupil width is unknown: header DIAMETER [m] or "
-                         "diameter_m")
+        raise InputError(f"{path}: SEGMENTS must be an integer map of shape {t.shape}, got "
+                         f"{index.dtype} of shape {index.shape}")
+    low, high = PUPIL_WIDTH_RANGE_M
+    if diameter_m is not None:
+        check_in_range("diameter_m", diameter_m, low, high)
+        width = float(diameter_m)
+    else:
+        width = header_float(header, "DIAMETER", path, low, high, "m")
+        if width is None:
+            raise InputError(f"{path}: no header DIAMETER: the width of the pupil array [m] "
+                             f"(in [{low:g}, {high:g}] m), or give diameter_m")
     labels = np.unique(index[index >= 0])
     if labels.size == 0 or not np.array_equal(labels, np.arange(labels.size)):
         raise InputError(f"{path}: SEGMENTS must label the segments 0..n-1 (-1 outside)")
@@ -308,21 +372,32 @@ def read_pupil_fits(path, diameter_m: float | None = None) -> Pupil:
         raise InputError(f"{path}: light falls outside every segment (SEGMENTS = -1 where "
                          "the transmission is > 0)")
     n = t.shape[0]
-    pitch = float(d) / n
+    pitch = width / n
     c = (np.arange(n) - (n - 1) / 2.0) * pitch
     x, y = np.meshgrid(c, c)
     w = np.where(index >= 0, t, 0.0).ravel()
     lab = np.where(index >= 0, index, 0).ravel()
     area = np.bincount(lab, weights=w, minlength=labels.size)
+    dark = np.flatnonzero(area <= 0)
+    if dark.size:
+        shown = ", ".join(map(str, dark[:10])) + (", ..." if dark.size > 10 else "")
+        raise InputError(f"{path}: SEGMENTS labels {dark.size} segment(s) with no open "
+                         f"pixel (transmission 0 on every pixel of segment {shown}); "
+                         "remove them from the map or give them their light")
     cx = np.bincount(lab, weights=w * x.ravel(), minlength=labels.size) / area
     cy = np.bincount(lab, weights=w * y.ravel(), minlength=labels.size) / area
-    r = header.get("SEGRAD")
+    r = header_float(header, "SEGRAD", path, 0.0, width, "m", low_inclusive=False)
     if r is None:
         r = np.sqrt(2 * area.mean() * pitch ** 2 / (3 * np.sqrt(3)))
-    return Pupil(transmission=t, segment_index=index.astype(np.int16),
-                 segment_centers_m=np.column_stack([cx, cy]), pixel_scale_m=pitch,
-                 segment_circumradius_m=float(r),
-                 name=str(header.get("PUPNAME", Path(path).stem)))
+    cards = {"INSCRIBD": header_float(header, "INSCRIBD", path, 0.0, high, "m",
+                                      low_inclusive=False),
+             "CIRCUMD": header_float(header, "CIRCUMD", path, low, high, "m"),
+             "OFFAXIS": header_bool(header, "OFFAXIS", path, True)}
+    pupil = Pupil(transmission=t, segment_index=index.astype(np.int16),
+                  segment_centers_m=np.column_stack([cx, cy]), pixel_scale_m=pitch,
+                  segment_circumradius_m=float(r),
+                  name=str(header.get("PUPNAME", Path(path).stem)))
+    return pupil, cards
 
 
 def measured_inscribed_diameter_m(pupil: Pupil, bridge_px: int = 2) -> float:
@@ -354,14 +429,64 @@ def measured_inscribed_diameter_m(pupil: Pupil, bridge_px: int = 2) -> float:
     return float(2 * d.min())
 
 
-def resample_pupil(pupil: Pupil, n_pixels: int) -> Pupil:
-    """``pupil`` on ``n_pixels`` across the same width: the transmission resampled by
-    area (each output pixel the mean of the input over its footprint), each output pixel's
-    segment the one covering most of its open area (as :func:`make_pupil` labels)."""
+def _circumscribed_bounds_m(pupil: Pupil) -> tuple[float, float]:
+    """(lower, upper) bounds on the diameter of the smallest centred circle holding the
+    light of a rasterised pupil [m]: twice the largest distance from the centre to the
+    nearest / the farthest point of an open pixel's square (the light of a pixel lies
+    somewhere in its square). They are at most one pixel diagonal apart."""
+    x, y = pupil.coordinates_m()
+    open_ = pupil.transmission > 0
+    half = pupil.pixel_scale_m / 2
+    ax, ay = np.abs(x[open_]), np.abs(y[open_])
+    near = np.hypot(np.maximum(ax - half, 0.0), np.maximum(ay - half, 0.0)).max()
+    far = np.hypot(ax + half, ay + half).max()
+    return float(2 * near), float(2 * far)
+
+
+def measured_circumscribed_diameter_m(pupil: Pupil) -> float:
+    """Diameter of the smallest centred circle holding the light of a rasterised pupil [m]:
+    the middle of the bounds the open pixels set (twice the largest distance from the
+    centre to the nearest and to the farthest point of an open pixel), so within one pixel
+    diagonal (1.41 px) of the outline's (the presets at 64-1024 px: 0.06-1.2 px too wide).
+    Unlike ``pupil.diameter_m`` (the array's width) it does not see the padding around
+    the pupil."""
+    return float(np.mean(_circumscribed_bounds_m(pupil)))
+
+
+def _file_circumscribed_diameter_m(pupil: Pupil, stated: float | None, path: str) -> float:
+    """The circumscribed diameter (the D of lambda/D) of a pupil file's raster: ``CIRCUMD``
+    when the file states it (refused when it disagrees with the raster by more than a
+    pixel); otherwise the array's width when the light reaches within a pixel of the
+    array's edge (an unpadded array: ``DIAMETER`` exactly, as the presets' arrays span
+    their circumscribed diameters); otherwise measured on the raster
+    (:func:`measured_circumscribed_diameter_m`)."""
+    lo, hi = _circumscribed_bounds_m(pupil)
+    tol = pupil.pixel_scale_m
+    if stated is not None:
+        if not lo - tol <= stated <= hi + tol:
+            raise InputError(
+                f"{path}: header CIRCUMD = {stated:g} m disagrees by more than a pixel with "
+                f"the pupil drawn in the file: the smallest centred circle holding its light "
+                f"is {lo:.4f}-{hi:.4f} m across (pixels of {tol:.4g} m; DIAMETER = "
+                f"{pupil.diameter_m:g} m is the array's width)")
+        return float(stated)
+    if lo - tol <= pupil.diameter_m <= hi + tol:
+        return float(pupil.diameter_m)
+    return 0.5 * (lo + hi)
+
+
+def resample_pupil(pupil: Pupil, n_pixels: int, diameter_m: float | None = None) -> Pupil:
+    """``pupil`` on ``n_pixels`` across ``diameter_m`` (default: the same width; both grids
+    centred): the transmission resampled by area (each output pixel the mean of the input
+    over its footprint; light outside a narrower output grid is dropped), each output
+    pixel's segment the one covering most of its open area (as :func:`make_pupil`
+    labels)."""
     n = check_integer("n_pixels", n_pixels, 8, 4096)
-    if n == pupil.n_pixels:
+    width = pupil.diameter_m if diameter_m is None else float(check_positive("diameter_m",
+                                                                             diameter_m))
+    if n == pupil.n_pixels and width == pupil.diameter_m:
         return pupil
-    R = overlap_matrix(n, pupil.n_pixels)
+    R = overlap_matrix(n, pupil.n_pixels, pupil.diameter_m / width)
     t_in, idx_in = np.asarray(pupil.transmission, float), pupil.segment_index
     best = np.zeros((n, n))
     index = np.full((n, n), -1, np.int16)
@@ -381,23 +506,75 @@ def resample_pupil(pupil: Pupil, n_pixels: int) -> Pupil:
     for arr in (transmission, index):
         arr.setflags(write=False)
     return Pupil(transmission=transmission, segment_index=index,
-                 segment_centers_m=pupil.segment_centers_m,
-                 pixel_scale_m=pupil.diameter_m / n,
+                 segment_centers_m=pupil.segment_centers_m, pixel_scale_m=width / n,
                  segment_circumradius_m=pupil.segment_circumradius_m, name=pupil.name)
 
 
+@dataclass(frozen=True)
+class _PupilFile:
+    """A pupil file read once: its raster (the file's grid) and the telescope geometry
+    derived from it (:func:`telescope_from_pupil_file` documents each)."""
+
+    pupil: Pupil
+    circumscribed_diameter_m: float
+    inscribed_diameter_m: float
+    off_axis: bool
+    #: The file's pixels across the circumscribed diameter (its own sampling of a model).
+    n_pixels_across: int
+
+
 @lru_cache(maxsize=4)
-def _native_file_pupil(path: str, sha256: str) -> Pupil:
+def _pupil_file(path: str, sha256: str) -> _PupilFile:
     """The pupil file at its own sampling, checked to be the content ``sha256`` names."""
     if not Path(path).is_file():
         raise InputError(f"pupil file {path!r} does not exist")
     if sha256 and file_sha256(path) != sha256:
         raise InputError(f"pupil file {path!r} changed since its telescope was read "
                          "(telescope.pupil_sha256 differs); read it again")
-    pupil = read_pupil_fits(path)
+    pupil, cards = _read_pupil_file(path)
     for arr in (pupil.transmission, pupil.segment_index, pupil.segment_centers_m):
         arr.setflags(write=False)
-    return pupil
+    circum = _file_circumscribed_diameter_m(pupil, cards["CIRCUMD"], path)
+    inscribed = _file_inscribed_diameter_m(pupil, cards["INSCRIBD"], circum, path)
+    across = int(round(pupil.n_pixels * circum / pupil.diameter_m))
+    return _PupilFile(pupil, float(circum), float(inscribed), cards["OFFAXIS"], across)
+
+
+def _file_inscribed_diameter_m(pupil: Pupil, stated: float | None, circum_m: float,
+                               path: str) -> float:
+    """A pupil file's inscribed diameter: ``INSCRIBD`` when stated (refused above the
+    circumscribed diameter or more than :data:`INSCRIBED_TOLERANCE` off the raster's),
+    otherwise measured on the raster (:func:`measured_inscribed_diameter_m`)."""
+    if stated is None:
+        return measured_inscribed_diameter_m(pupil)
+    if stated > circum_m:
+        raise InputError(f"{path}: header INSCRIBD = {stated:g} m exceeds the pupil's "
+                         f"circumscribed diameter, {circum_m:.4f} m")
+    try:
+        measured = measured_inscribed_diameter_m(pupil)
+    except InputError:           # the pupil fills its array: nothing to compare with
+        return stated
+    if abs(stated / measured - 1) > INSCRIBED_TOLERANCE:
+        raise InputError(
+            f"{path}: header INSCRIBD = {stated:g} m disagrees with the inscribed diameter "
+            f"measured on the raster, {measured:.4f} m, by more than "
+            f"{INSCRIBED_TOLERANCE:.0%} (DIAMETER = {pupil.diameter_m:g} m must be the "
+            "array's width, padding included); correct the card or remove it")
+    return stated
+
+
+def _native_file_pupil(path: str, sha256: str) -> Pupil:
+    """The pupil file's raster on the file's own grid (array width ``DIAMETER``)."""
+    return _pupil_file(path, sha256).pupil
+
+
+def pupil_file_sampling(params: TelescopeParams) -> int | None:
+    """Pixels across the circumscribed diameter of a telescope's pupil file: the finest
+    grid a model of it is more than a replication of the file's pixels on (None for a
+    preset: its layout is rendered exactly at any sampling)."""
+    if not params.pupil_file:
+        return None
+    return _pupil_file(params.pupil_file, params.pupil_sha256).n_pixels_across
 
 
 class PupilSamplingWarning(UserWarning):
@@ -408,43 +585,57 @@ class PupilSamplingWarning(UserWarning):
 
 @lru_cache(maxsize=16)
 def _file_pupil(n: int, path: str, sha256: str) -> Pupil:
-    native = _native_file_pupil(path, sha256)
-    if n > native.n_pixels:
-        warnings.warn(f"pupil file {Path(path).name} has {native.n_pixels} px across; a "
-                      f"{n}-px model replicates its pixels (write the pupil at >= {n} px "
-                      "for a converged static dark hole)", PupilSamplingWarning,
-                      stacklevel=3)
-    return resample_pupil(native, n)
+    """A pupil file on ``n`` pixels across its circumscribed diameter (the array of every
+    model spans D, as the presets' do)."""
+    f = _pupil_file(path, sha256)
+    if n > f.n_pixels_across:
+        warnings.warn(f"pupil file {Path(path).name} has {f.n_pixels_across} px across its "
+                      f"{f.circumscribed_diameter_m:.4g} m; a {n}-px model replicates its "
+                      f"pixels (write the pupil at >= {n} px across for a converged static "
+                      "dark hole)", PupilSamplingWarning, stacklevel=3)
+    return resample_pupil(f.pupil, n, f.circumscribed_diameter_m)
 
 
 def telescope_from_pupil_file(path) -> TelescopeParams:
-    """A telescope made of a user's pupil file (``--telescope FILE``).
+    """A telescope made of a user's pupil file (``--telescope FILE``; the format is
+    :func:`read_pupil_fits`'s).
 
-    The array width (``DIAMETER``) is the circumscribed diameter (the D of lambda/D);
-    the inscribed diameter is ``INSCRIBD`` from the header or measured on the raster
-    (:func:`measured_inscribed_diameter_m`); the photometric diameter is that of a disc
-    of the pupil's open area; ``OFFAXIS`` (default true: no supports in the beam unless
-    the file says so). The file's SHA-256 is kept in the telescope, so every product
-    keyed by it follows the file's content.
+    * The circumscribed diameter (the D of lambda/D, the width every model's pupil array
+      spans) is ``CIRCUMD`` when the file states it (refused when it disagrees with the
+      raster by more than a pixel); otherwise ``DIAMETER`` when the light reaches within a
+      pixel of the array's edge (an unpadded array, as :func:`write_pupil_fits` writes a
+      :func:`make_pupil` pupil); otherwise, for a pupil drawn on a padded array (hcipy,
+      FALCO), the diameter measured on the raster
+      (:func:`measured_circumscribed_diameter_m`, within 1.41 px), and every model
+      resamples the file onto a grid spanning it. A padded file and an unpadded one of the
+      same pupil are the same telescope to that precision.
+    * The inscribed diameter (the Lyot stop's reference) is ``INSCRIBD`` (at most the
+      circumscribed diameter, within :data:`INSCRIBED_TOLERANCE` of the raster's) or
+      measured on the raster (:func:`measured_inscribed_diameter_m`).
+    * The photometric diameter is that of a disc of the pupil's open area.
+    * ``OFFAXIS`` (a FITS logical, default true: no supports in the beam).
+
+    The file's SHA-256 is kept in the telescope, so every product keyed by it follows the
+    file's content.
     """
     path = str(Path(path).resolve())
     if not Path(path).is_file():
         raise InputError(f"--telescope {path!r}: no such pupil file")
     sha = file_sha256(path)
-    pupil = _native_file_pupil(path, sha)
-    with fits.open(path) as hdul:
-        header = hdul[0].header
-        inscribed = header.get("INSCRIBD")
-        off_axis = bool(header.get("OFFAXIS", True))
-    if inscribed is None:
-        inscribed = measured_inscribed_diameter_m(pupil)
+    f = _pupil_file(path, sha)
+    pupil = f.pupil
     area = open_area(pupil.transmission) * pupil.diameter_m ** 2
+    if f.circumscribed_diameter_m == pupil.diameter_m:
+        grid = f"{pupil.n_pixels} px"
+    else:
+        grid = (f"{pupil.n_pixels} px across its {pupil.diameter_m:g} m array, the pupil "
+                f"{f.circumscribed_diameter_m:.4f} m across ({f.n_pixels_across} px)")
     return TelescopeParams(
-        name=pupil.name, circumscribed_diameter_m=float(pupil.diameter_m),
-        inscribed_diameter_m=float(inscribed),
+        name=pupil.name, circumscribed_diameter_m=f.circumscribed_diameter_m,
+        inscribed_diameter_m=f.inscribed_diameter_m,
         photometric_diameter_m=float(2 * np.sqrt(area / np.pi)),
         segment_flat_to_flat_m=float(np.sqrt(3.0) * pupil.segment_circumradius_m),
         segment_gap_m=0.0, segment_rings=1, n_segments=int(pupil.n_segments),
-        off_axis=off_axis, central_segment=True, corner_segments=True,
-        source=f"user pupil file {path} ({pupil.n_pixels} px, sha256 {sha[:12]})",
+        off_axis=f.off_axis, central_segment=True, corner_segments=True,
+        source=f"user pupil file {path} ({grid}, sha256 {sha[:12]})",
         pupil_file=path, pupil_sha256=sha)

@@ -178,8 +178,8 @@ def add_telescope_argument(p, help: str | None = None) -> None:
     p.add_argument("--telescope", type=telescope_name, default=None, metavar="NAME|FILE",
                    help=help or "telescope preset (" + ", ".join(TELESCOPE_PRESETS) + ") or a "
                         "pupil FITS file (transmission + SEGMENTS extension + DIAMETER "
-                        "header); default: the configuration's, LUVOIR-A; see yieldao "
-                        "telescopes")
+                        "header, the array's width in m; padding allowed); default: the "
+                        "configuration's, LUVOIR-A; see yieldao telescopes")
 
 
 def add_series_file_arguments(p) -> None:

@@ -29,7 +29,7 @@ from ...wavefront import get_series
 from ...coronagraph.apodizer import default_apodizer, default_apodizer_record, load_apodizer, write_apodizer
 from ...coronagraph.aplc import fpm_radius_lod
 from ...coronagraph.apodizer_design import design_apodizer
-from ...coronagraph.design_default import verify_design
+from ...coronagraph.design_default import verification_text, verify_design
 from ...coronagraph.plots import plot_sensitivity
 from ..store import cached_sensitivity
 from ..telescopes import apply_telescope
@@ -118,9 +118,7 @@ def run(args, config) -> int:
                                (json.dumps(record, indent=1) + "\n").encode())
             bar.bar.write(f"LP design: {design.n_variables} variables x {design.n_constraints} "
                           f"constraints, solved in {design.solve_time_s:.1f} s "
-                          f"({design.status}), transmission {design.transmission:.3f}; "
-                          f"static mean {check['static_mean_n']:.3g} at {design_npix} px, "
-                          f"{check['static_mean_2n']:.3g} at {2 * design_npix} px",
+                          f"({design.status}), transmission {design.transmission:.3f}",
                           file=sys.stdout)
             meta.update(apodizer="LP design", design_transmission=design.transmission,
                         design_solve_time_s=design.solve_time_s)
@@ -151,10 +149,7 @@ def run(args, config) -> int:
     check = (record if args.design else default_apodizer_record(params)
              if args.apodizer == "default" else {}).get("verification")
     if check:
-        print(f"design verification: static dark-hole mean {check['static_mean_n']:.3g} at "
-              f"{check['pupil_npix']} px, {check['static_mean_2n']:.3g} at "
-              f"{2 * check['pupil_npix']} px ({'passed' if check['passed'] else 'FAILED'}; "
-              f"target {check['target_mean']:.2g})")
+        print(f"design verification: {verification_text(check)}")
     return 0
 
 
