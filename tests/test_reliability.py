@@ -181,13 +181,16 @@ def test_a_setup_pruned_for_one_floor_refuses_a_smaller_one():
     assert at_fine > at_two[0]
 
 
-def _one_line_error(capsys, command: str, needle: str) -> str:
-    """The stderr of a refused command: one line naming ``needle``, no traceback."""
+def _one_line_error(capsys, command: str, *needles: str) -> str:
+    """The stderr of a refused ``yieldao command``: one line ``yieldao command: error:
+    ...`` naming every one of ``needles``, no traceback."""
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err and "internal error" not in err, err
-    line = err.splitlines()[-1]
-    assert line.startswith(f"yieldao {command}: error:") and needle in line, err
-    return line
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"yieldao {command}: error: "), err
+    for needle in needles:
+        assert needle in lines[0], (needle, err)
+    return lines[0]
 
 
 @pytest.mark.parametrize("overrides, needle", [
@@ -197,7 +200,7 @@ def _one_line_error(capsys, command: str, needle: str) -> str:
     (["wfs.read_noise_e=" + "9" * 400], "too large"),
     (["loop.rates_hz=100," + "9" * 400], "too large"),
     (["coronagraph.pupil_npix=9000"], "[8, 4096]"),                   # no upper bound
-    (["coronagraph.design_pupil_npix=5000"], "[8, 4096]"),
+    (["coronagraph.design_pupil_npix=3000"], "[8, 2048]"),          # its 2N check: 6000
 ])
 def test_a_mistyped_config_value_is_a_one_line_error(capsys, overrides, needle):
     assert main(["config", *[a for o in overrides for a in ("--set", o)]]) == 2
@@ -224,8 +227,9 @@ def test_the_pupil_size_has_one_bound_in_every_path(tmp_path, capsys):
     """coronagraph.pupil_npix had no upper bound in the config rules while the command
     capped it at 8192 and the renderer at 4096 (an error from deep inside)."""
     from yieldao.defaults import CONFIG_RULES, MAX_PUPIL_NPIX
-    for key in ("pupil_npix", "sensitivity_pupil_npix", "design_pupil_npix"):
+    for key in ("pupil_npix", "sensitivity_pupil_npix"):
         assert CONFIG_RULES["coronagraph"][key].hi == MAX_PUPIL_NPIX
+    assert CONFIG_RULES["coronagraph"]["design_pupil_npix"].hi == MAX_PUPIL_NPIX // 2
     assert main(["coronagraph", "--series", "A", "--pupil-npix", str(MAX_PUPIL_NPIX + 2),
                  "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     _one_line_error(capsys, "coronagraph", "--pupil-npix")
@@ -256,7 +260,8 @@ def test_a_frame_rate_that_contradicts_the_file_is_refused_unless_told(tmp_path,
     bad = tmp_path / "bad.fits"
     fits.PrimaryHDU(np.zeros((8, 4, 4), "f4"), header=fits.Header([("RATE_HZ", "fast")])
                     ).writeto(bad)
-    assert main(["modes", "--series", str(bad), "--out", str(tmp_path / "d")]) == 2
+    assert main(["modes", "--series", str(bad), "--out", str(tmp_path / "d"),
+                 "--no-progress"]) == 2
     _one_line_error(capsys, "modes", "RATE_HZ")
 
 
@@ -427,3 +432,76 @@ def test_sigterm_ends_like_ctrl_c(tmp_path):
     assert "Traceback" not in err
     left = [p.name for p in out.rglob("*")] if out.exists() else []
     assert not [n for n in left if n.endswith(".part") or n.startswith(".incomplete")], left
+
+
+# ----------------------------------------------------------------------------- user pupil files (issue 36)
+def _pupil_file(path, edit=None, n=64):
+    """LUVOIR-B's pupil at ``n`` px as a user's file, its primary header (and arrays)
+    changed by ``edit(hdul)``."""
+    from yieldao.defaults import TELESCOPE_PRESETS
+    from yieldao.wavefront.pupil import make_pupil, write_pupil_fits
+    write_pupil_fits(make_pupil(n, TELESCOPE_PRESETS["luvoir-b"]), path, off_axis=True)
+    if edit is not None:
+        with fits.open(path, mode="update") as hdul:
+            edit(hdul)
+    return path
+
+
+def _set(card, value):
+    def edit(hdul):
+        hdul[0].header[card] = value
+    return edit
+
+
+def _dark_segment(hdul):
+    seg = hdul["SEGMENTS"].data
+    hdul[0].data[seg == 7] = 0.0          # segment 7 labelled but no light on it
+
+
+@pytest.mark.parametrize("edit, needles", [
+    (_set("DIAMETER", 8e6), ["DIAMETER", "8e+06", "[0.5, 100] m"]),
+    (_set("DIAMETER", "eight"), ["DIAMETER", "'eight'", "not a number"]),
+    (_set("INSCRIBD", "wide"), ["INSCRIBD", "'wide'", "not a number"]),
+    (_set("SEGRAD", -0.5), ["SEGRAD", "-0.5"]),
+    (_set("OFFAXIS", "maybe"), ["OFFAXIS", "'maybe'", "not a boolean"]),
+    (_set("OFFAXIS", 2), ["OFFAXIS", "not a boolean"]),
+    (_dark_segment, ["SEGMENTS", "segment 7", "no open pixel"]),
+    # the array is 8 m wide, its pupil 8 m across: a stated 9 m is not that raster
+    (_set("CIRCUMD", 9.0), ["CIRCUMD", "9 m"]),
+    # DIAMETER read as the pupil's diameter on a 10 % padded array shrinks every length
+    # of the raster by 10 %: the stated inscribed diameter no longer fits it
+    (_set("INSCRIBD", 6.7 * 1.1), ["INSCRIBD", "7.37 m", "array's width"]),
+], ids=["DIAMETER-8e6", "DIAMETER-text", "INSCRIBD-text", "SEGRAD-negative", "OFFAXIS-maybe",
+        "OFFAXIS-2", "dark-segment", "CIRCUMD-off", "INSCRIBD-off"])
+def test_a_bad_pupil_file_card_is_one_line_naming_the_file_and_card(tmp_path, capsys, edit,
+                                                                     needles):
+    path = _pupil_file(tmp_path / "pupil.fits", edit)
+    assert main(["telescopes", "--telescope", str(path), "--pupil-npix", "64"]) == 2
+    err = _one_line_error(capsys, "telescopes", "pupil.fits", *needles)
+    assert "telescope." not in err          # not a configuration key the user never set
+
+
+def test_a_truncated_pupil_file_is_one_line_naming_the_file(tmp_path, capsys):
+    whole = _pupil_file(tmp_path / "whole.fits").read_bytes()
+    for cut in (0.5, 0.9):
+        path = tmp_path / f"cut{cut}.fits"
+        path.write_bytes(whole[:int(len(whole) * cut)])
+        assert main(["telescopes", "--telescope", str(path), "--pupil-npix", "64"]) == 2
+        _one_line_error(capsys, "telescopes", path.name, "not a readable pupil FITS file",
+                        "truncated")
+
+
+@pytest.mark.parametrize("value, off_axis", [(True, True), (False, False), ("F", False),
+                                             ("false", False), (" T ", True), (0, False),
+                                             (1, True)])
+def test_offaxis_reads_a_fits_logical_and_its_unambiguous_spellings(tmp_path, value,
+                                                                     off_axis):
+    from yieldao.wavefront.pupil import telescope_from_pupil_file
+    path = _pupil_file(tmp_path / "p.fits", _set("OFFAXIS", value))
+    assert telescope_from_pupil_file(path).off_axis is off_axis
+
+
+def test_a_numeric_string_card_is_read_as_its_number(tmp_path):
+    from yieldao.wavefront.pupil import telescope_from_pupil_file
+    path = _pupil_file(tmp_path / "p.fits", _set("INSCRIBD", "6.70"))
+    assert telescope_from_pupil_file(path).inscribed_diameter_m == 6.7   # float("6.70")

@@ -24,7 +24,7 @@ else:  # pragma: no cover
 
 from . import defaults as _defaults_module
 from .defaults import CONFIG_ORDER, CONFIG_RULES, Config, Range
-from .errors import InputError
+from .errors import InputError, read_bool
 
 __all__ = ["load_config", "apply_overrides", "config_to_toml", "config_to_dict",
            "validate_config", "validate_group"]
@@ -100,21 +100,14 @@ def _coerce(group: str, name: str, default, value):
     return value
 
 
-#: The spellings of a boolean value a TOML file or ``--set`` may use (any case).
-_TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
-
-
 def _coerce_bool(key: str, value) -> bool:
-    """A TOML boolean, 0 / 1, or one of :data:`_TRUE` / :data:`_FALSE`; anything else
-    ("maybe", 2) is an error naming the key (it used to read as False)."""
-    if isinstance(value, bool):
-        return value
-    if isinstance(value, int) and value in (0, 1):
-        return bool(value)
-    if isinstance(value, str) and value.strip().lower() in _TRUE + _FALSE:
-        return value.strip().lower() in _TRUE
-    raise InputError(f"config key {key} = {_short(value)} is not a boolean: give true or "
-                     "false")
+    """A TOML boolean or a spelling of one (:func:`yieldao.errors.read_bool`); anything
+    else ("maybe", 2) is an error naming the key (it used to read as False)."""
+    out = read_bool(value)
+    if out is None:
+        raise InputError(f"config key {key} = {_short(value)} is not a boolean: give true or "
+                         "false")
+    return out
 
 
 def _short(value, limit: int = 40) -> str:

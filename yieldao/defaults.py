@@ -625,8 +625,10 @@ class Range:
 #: 2048-px check of the default design, the finest grid the coronagraph convergence was
 #: measured on (one 4096^2 complex128 field is 256 MiB, a band of them several GiB).
 MAX_PUPIL_NPIX = 4096
-#: The allowed values of a pupil-size key.
+#: The allowed values of a pupil-size key; the apodizer design's is verified at twice
+#: its own (:func:`yieldao.coronagraph.design_default.verify_design`), so half the largest.
 PUPIL_NPIX = Range(8.0, float(MAX_PUPIL_NPIX))
+DESIGN_PUPIL_NPIX = Range(8.0, float(MAX_PUPIL_NPIX // 2))
 POSITIVE = Range(0.0, None, lo_open=True)
 NON_NEGATIVE = Range(0.0, None)
 AT_LEAST_ONE = Range(1.0, None)
@@ -672,7 +674,7 @@ CONFIG_RULES = {
         "fpm_sampling_px_per_lod": POSITIVE, "core_definition": CORE_DEFINITIONS,
         "core_radius_lod": POSITIVE, "throughput_max_separation_lod": POSITIVE,
         "throughput_step_lod": POSITIVE, "design_bandwidth_fraction": OPEN_FRACTION,
-        "design_n_wavelengths": AT_LEAST_ONE, "design_pupil_npix": PUPIL_NPIX,
+        "design_n_wavelengths": AT_LEAST_ONE, "design_pupil_npix": DESIGN_PUPIL_NPIX,
         "design_apodizer_npix": Range(2.0, None), "design_gap_padding": NON_NEGATIVE,
         "design_contrast": POSITIVE, "design_objective": DESIGN_OBJECTIVES,
         "design_image_sampling_px_per_lod": POSITIVE, "design_solver": DESIGN_SOLVERS},

@@ -12,6 +12,7 @@ import numbers
 import numpy as np
 
 __all__ = [
+    "read_bool", "TRUE_SPELLINGS", "FALSE_SPELLINGS",
     "InputError",
     "UnstableControllerError",
     "check_finite",
@@ -104,3 +105,26 @@ def check_choice(name: str, value, choices):
     if value not in choices:
         raise InputError(f"{name} = {value!r} is not one of {sorted(map(str, choices))}")
     return value
+
+
+#: The spellings of a truth value a user may write (any case, surrounding blanks
+#: ignored): in a TOML file or ``--set`` (:mod:`yieldao.config`) and in a FITS header
+#: card (:func:`yieldao._fitsmeta.header_bool`).
+TRUE_SPELLINGS = ("true", "t", "yes", "on", "1")
+FALSE_SPELLINGS = ("false", "f", "no", "off", "0")
+
+
+def read_bool(value):
+    """``value`` as a bool: a bool (numpy's too), the integers 0 and 1, or one of
+    :data:`TRUE_SPELLINGS` / :data:`FALSE_SPELLINGS`; None for anything else ("maybe",
+    2, 0.5), which the caller refuses naming its field (a string is never true merely
+    for being non-empty)."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str):
+        word = value.strip().lower()
+        if word in TRUE_SPELLINGS + FALSE_SPELLINGS:
+            return word in TRUE_SPELLINGS
+    return None
