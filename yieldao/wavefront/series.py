@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from .._fitsmeta import config_hdu, fits_text, stamp_header
+from .._fitsmeta import config_hdu, fits_text, header_float, stamp_header
 from .._io import atomic_path
 from ..defaults import TIME_AXES
 from ..errors import InputError, check_choice, check_in_range, check_integer, check_positive
@@ -106,20 +106,18 @@ def _read_fits_cube(path: Path):
 
 
 def _rate_from_header(header, name: str) -> tuple[float, str] | tuple[None, None]:
-    """(frame rate [Hz], the card it came from) of a FITS header, or (None, None)."""
-    for key, invert in (("RATE_HZ", False), ("SAMPRATE", False), ("FPS", False),
-                        ("DT", True), ("CDELT3", True)):
-        if key not in header:
-            continue
-        value = header[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"{name}: header card {key} = {value!r} must be a number "
-                             f"({'the frame interval [s]' if invert else 'frames per second'})")
-        if invert:
-            if value == 0:
-                continue
-            return 1.0 / float(value), f"header {key} = {value:g} s"
-        return float(value), f"header {key}"
+    """(frame rate [Hz], the card it came from) of a FITS header, or (None, None): the
+    first of ``RATE_HZ``, ``SAMPRATE``, ``FPS`` [Hz] or ``DT``, ``CDELT3`` [s] (a zero
+    interval skipped); a card that is not a positive number is an error naming it
+    (:func:`yieldao._fitsmeta.header_float`)."""
+    for key in ("RATE_HZ", "SAMPRATE", "FPS"):
+        rate = header_float(header, key, name, 0.0, 1e12, "Hz", low_inclusive=False)
+        if rate is not None:
+            return rate, f"header {key}"
+    for key in ("DT", "CDELT3"):
+        dt = header_float(header, key, name, 0.0, 1e12, "s")
+        if dt:
+            return 1.0 / dt, f"header {key} = {dt:g} s"
     return None, None
 
 
