@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["clip_convex", "polygon_area", "convex_polygon_coverage", "disk_coverage",
-           "annulus_coverage", "half_planes", "open_area", "overlap_matrix"]
+           "annulus_coverage", "annulus_means", "half_planes", "open_area", "overlap_matrix"]
 
 
 def open_area(transmission: np.ndarray) -> float:
@@ -210,6 +210,24 @@ def annulus_coverage(centers: np.ndarray, inner: float, outer: float,
     """Exact fraction of each pixel inside ``inner <= r <= outer`` (n, n)."""
     return np.clip(disk_coverage(centers, outer, pitch) - disk_coverage(centers, inner, pitch),
                    0.0, 1.0)
+
+
+def annulus_means(radius: np.ndarray, maps: np.ndarray, width: float):
+    """Azimuthal means of (..., M, M) maps in annuli ``k width <= r < (k + 1) width`` of the
+    pixels' distances ``radius`` (M, M) from the star: (mean radius of each annulus (n,),
+    means (..., n)), only the annuli holding pixels (so no NaN). The contrast maps' profile
+    (:meth:`yieldao.coronagraph.products.ContrastSensitivity.azimuthal_profile`, one
+    pixel wide) and the yield input packages' (:mod:`yieldao.contrast.yip`)."""
+    maps = np.asarray(maps, float)
+    r = np.asarray(radius, float).ravel()
+    idx = np.floor(r / width).astype(int)
+    counts = np.bincount(idx)
+    used = np.flatnonzero(counts)
+    flat = maps.reshape(-1, r.size)
+    sums = np.stack([np.bincount(idx, weights=row, minlength=counts.size) for row in flat])
+    prof = sums[:, used] / counts[used]
+    sep = np.bincount(idx, weights=r)[used] / counts[used]
+    return sep, prof.reshape(maps.shape[:-2] + (used.size,))
 
 
 def overlap_matrix(n_out: int, n_in: int) -> np.ndarray:

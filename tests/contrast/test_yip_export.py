@@ -1,4 +1,4 @@
-"""Yield input packages read by a real external reader (yippy) -- issue 13."""
+"""Yield input packages read by a real external reader (yippy) -- issues 13 and 36."""
 from __future__ import annotations
 
 import dataclasses
@@ -6,12 +6,18 @@ import dataclasses
 import numpy as np
 import pytest
 
-from yieldao.contrast.export import (disk_quadrature, offaxis_psfs, stellar_intensity_cube,
-                                     write_yield_input_package, yip_model)
+from yieldao._fourier import centered_coords, fourier_matrix
+from yieldao._raster import open_area
+from yieldao.contrast.export import (PROVENANCE_FILE, disk_quadrature, offaxis_psfs,
+                                     stellar_intensity_cube, write_yield_input_package,
+                                     yip_model)
+from yieldao.contrast.yip import (band_limited_samples, offaxis_core_throughput,
+                                  unocculted_peak_per_lod2)
 from yieldao.coronagraph.aplc import make_aplc
 from yieldao.coronagraph.apodizer import default_apodizer
 from yieldao.coronagraph.design_default import luvoir_pupil_transmission
-from yieldao.coronagraph.throughput import core_throughput, offaxis_photometry
+from yieldao.coronagraph.throughput import (core_throughput, offaxis_photometry,
+                                            unocculted_peak_per_lod2 as model_peak_per_lod2)
 from yieldao.defaults import CoronagraphParams
 from yieldao.errors import InputError
 
@@ -45,6 +51,108 @@ def yip(model64, sky_curve, tmp_path_factory):
                                      modes=modes, variances_m2=np.array([4e-24, 1e-24]),
                                      offsets_lod=np.arange(0.0, 9.01, 0.5),
                                      stellar_diameters_lod=(0.0, 0.1, 0.3, 1.0))
+
+
+def _psfs(path):
+    from astropy.io import fits
+    psf = fits.getdata(path / "offax_psf.fits").astype(float)
+    off = fits.getdata(path / "offax_psf_offset_list.fits").astype(float)
+    return psf, off, float(fits.getheader(path / "offax_psf.fits")["PIXSCALE"])
+
+
+def _yippy_throughput(path, seps):
+    """yippy's core throughput (its default 0.7 lambda/D aperture) of a package."""
+    import yippy
+    from lod_unit import lod
+    return np.asarray(yippy.Coronagraph(path).throughput(np.asarray(seps) * lod), float)
+
+
+def test_band_limited_samples_interpolate_a_band_limited_image_exactly():
+    # a periodic image below its Nyquist frequency is its own trigonometric interpolant:
+    # exact at any point, to the rounding of an M^2-term sum (M^2 eps, 1e-12 here)
+    m = 24
+    y, x = np.mgrid[:m, :m]
+    f = lambda xx, yy: (2.0 + np.cos(2 * np.pi * 5 * xx / m)         # noqa: E731
+                        * np.sin(2 * np.pi * (3 * yy + 2 * xx) / m))
+    xs, ys = np.array([0.0, 3.25, 10.5, 23.0]), np.array([1.0, 7.75, 12.5])
+    got = band_limited_samples(f(x, y), xs, ys)
+    np.testing.assert_allclose(got, f(xs[None, :], ys[:, None]), rtol=0, atol=1e-12)
+
+
+def test_yippy_reads_the_exports_throughput_curve_without_sampling_loss(model64, sky_curve,
+                                                                        tmp_path,
+                                                                        monkeypatch):
+    # issue 36: yippy interpolates the core throughput linearly between the off-axis
+    # offsets; with the old 0.5 lambda/D steps its curve was 7 % off its own values at
+    # 3.7 lambda/D, where the throughput bends (0.025 to 0.21 from 3.5 to 5). The
+    # reference is yippy's photometry at each separation itself: a package whose offsets
+    # are those separations (its values at its own nodes do not depend on the others)
+    monkeypatch.chdir(tmp_path)        # yippy's logger opens ./debug.log at import
+    pytest.importorskip("yippy")
+    seps = np.round(np.arange(3.5, 5.001, 0.05), 3)
+    kw = dict(sky_throughput=sky_curve, stellar_diameters_lod=(0.0, 0.1))
+    default = write_yield_input_package(tmp_path / "default", model64, **kw)
+    nodes = write_yield_input_package(tmp_path / "nodes", model64, offsets_lod=seps, **kw)
+    got, ref = _yippy_throughput(default, seps), _yippy_throughput(nodes, seps)
+    # the default's steps, 0.1 lambda/D from 3 to 6: <= h^2 max|T''| / (8 T) = 1.4 %
+    np.testing.assert_allclose(got, ref, rtol=0.02)
+
+
+def test_yippy_centres_its_aperture_on_the_psf_peak_so_it_reads_more_near_the_mask(
+        model64, yip, monkeypatch):
+    """What remains between yippy's core throughput and the map's near the inner edge
+    (issue 36) is not the export: yippy centres its 0.7 lambda/D aperture on the PSF's
+    peak, the map's photometry on the source's position, and the mask pushes the peak
+    outwards. At the package's nodes (3.5 ... 5, sampling-free) yippy / ours is the
+    peak-centred photometry of the same model over ours, computed here."""
+    monkeypatch.chdir(yip)
+    pytest.importorskip("yippy")
+    seps = np.array([3.5, 4.0, 4.5, 5.0])
+    ours, _ = core_throughput(model64, seps)
+    n, samp = model64.n_pixels, 16.0
+    x = centered_coords(n, 1.0 / n)
+    v = centered_coords(2 * int(2.5 * samp), 1.0 / samp)          # +-2.5 lambda/D, fine
+    ratio = model64.band_center_m / model64.wavelengths_m
+    peak_centred = []
+    for s in seps:
+        tilt = np.exp(2j * np.pi * s * ratio[:, None, None] * x[None, None, :])
+        lyot = model64.lyot_plane((model64.entrance[None] * tilt)[None])[0]
+        img = np.stack([fourier_matrix(v * r, x, 1 / n) @ lyot[k]
+                        @ fourier_matrix((v + s) * r, x, 1 / n).T for k, r in enumerate(ratio)])
+        e = (np.abs(img) ** 2 * (ratio[:, None, None] / samp) ** 2).mean(0)
+        e /= open_area(model64.pupil_transmission)
+        iy, ix = np.unravel_index(e.argmax(), e.shape)
+        peak_centred.append(e[np.hypot(v[None, :] - v[ix], v[:, None] - v[iy]) <= 0.7].sum())
+    expected = np.array(peak_centred) / ours          # 1.56, 1.15, 1.03, 1.01
+    theirs = _yippy_throughput(yip, seps) / ours      # 1.54, 1.14, 1.02, 1.00
+    assert expected[0] > 1.4 and theirs[0] > 1.4
+    # two discretisations of a peak-centred disk (ours: 1/16 lambda/D pixels, the peak on
+    # that grid; yippy: 1/6 lambda/D, its own peak pixel): measured within 1.2 %
+    np.testing.assert_allclose(theirs, expected, rtol=0.02)
+
+
+def test_the_package_records_its_normalisation_and_a_reader_finds_it_in_the_psfs(yip,
+                                                                                 model64):
+    import json
+    record = json.loads((yip / PROVENANCE_FILE).read_text())
+    truth = model_peak_per_lod2(model64)
+    # the same terms, associated differently (per wavelength x pixel area, then / area^2)
+    assert record["unocculted_peak_per_lod2"] == pytest.approx(truth, rel=1e-10)
+    psf, off, pix = _psfs(yip)
+    # the PSFs read at their sources (half of them between pixels: 0.5 lambda/D = 1.5 px)
+    # give the unocculted peak to the mask's Babinet term far from it (measured +2.5e-3
+    # on the package's default grid); the brightest pixel of the farthest PSF did not
+    got = unocculted_peak_per_lod2(psf, off, pix)
+    assert got == pytest.approx(truth, rel=5e-3)
+    assert psf[-1].max() / pix ** 2 < 0.9 * truth     # 9 lambda/D: at the frame's edge
+    # and the core photometry read from the PSFs is the model's own (same definition)
+    sep, thr = offaxis_core_throughput(psf, off, pix)
+    keep = sep >= 3.0
+    ours, _ = core_throughput(model64, sep[keep])
+    # the band-limited interpolation of a 3 px / (lambda/D) image onto the 8 px local grid,
+    # against the model's own local grid: measured 5e-5 (2e-3 at the frame's edge)
+    np.testing.assert_allclose(thr[keep], ours, rtol=3e-3)
+    assert sep[-1] == pytest.approx(8.0)              # 8.5 has its core at the edge
 
 
 def test_yippy_loads_the_export_and_agrees_on_core_throughput(yip, model64, monkeypatch):

@@ -56,9 +56,13 @@ wavelength, as in :func:`yieldao.coronagraph.throughput.core_throughput`). Heade
 only the keys yippy's ``HeaderData`` recognises (``PIXSCALE`` [lambda0/D per pixel],
 ``LAMBDA``, ``MINLAM``, ``MAXLAM`` [um], ``D``, ``D_INSC`` [m], ``XCENTER``/``YCENTER``,
 ``N_LAM``, ``N_STAR``, ``DESIGN``) with units in FITS-standard bracket form in their
-comments, so yippy loads the package without a warning; the image unit and the
+comments, so yippy loads the package without a warning; the image unit, the raw
+contrast's normalisation (``unocculted_peak_per_lod2``, the package's
+``ContrastMap.peak_per_lod2``: a reader also finds it in the off-axis PSFs, as
+:func:`yieldao.contrast.yip.unocculted_peak_per_lod2` does for any package) and the
 package's provenance are in ``yieldao_provenance.json`` beside the FITS files (a
-``BUNIT`` card or a second HDU would make yippy warn about unhandled keys).
+``BUNIT`` or normalisation card, or a second HDU, would make yippy warn about unhandled
+keys).
 
 Metadata. yippy checks only the primary header of ``stellar_intens.fits`` against its
 key list, so that file keeps the keys above and nothing else. The four other files carry,
@@ -84,7 +88,8 @@ from .._raster import open_area
 from ..defaults import LUVOIR_A_DIAMETER_M, LUVOIR_A_INSCRIBED_M
 from ..errors import InputError, check_finite, check_in_range
 
-__all__ = ["DEFAULT_STELLAR_DIAMETERS_LOD", "PROVENANCE_FILE", "disk_quadrature", "offaxis_psfs",
+__all__ = ["DEFAULT_OFFSETS_LOD", "DEFAULT_STELLAR_DIAMETERS_LOD", "PROVENANCE_FILE",
+           "disk_quadrature", "offaxis_psfs",
            "stellar_intensity_cube", "write_yield_input_package", "yip_model"]
 
 #: Stellar angular diameters of the exported cube [lambda0/D] (at 550 nm on 15 m,
@@ -94,6 +99,15 @@ __all__ = ["DEFAULT_STELLAR_DIAMETERS_LOD", "PROVENANCE_FILE", "disk_quadrature"
 PROVENANCE_FILE = "yieldao_provenance.json"
 
 DEFAULT_STELLAR_DIAMETERS_LOD = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5)
+
+#: Off-axis PSF offsets [lambda0/D]: 0-3 by 0.5 (behind the mask), 3-6 by 0.1, 6-13 by
+#: 0.5. A reader interpolates the core throughput linearly between them (yippy,
+#: ``interp_order = 1``), with an error <= h^2 max|T''| / (8 T); the default APLC's
+#: relative curvature |T''| / T is 11.3 (lambda0/D)^-2 at 3.5-4, 1.6 at 4-5, 0.28 at 5-6
+#: and 0.08 at 6-7, so h = 0.1 below 6 (<= 1.4 %, 0.2 % beyond 4) and 0.5 beyond (<= 0.3 %).
+#: With 0.5 throughout, yippy's curve was up to 7 % off its own at 3.7 lambda0/D (issue 36).
+DEFAULT_OFFSETS_LOD = tuple(np.round(np.concatenate(
+    [np.arange(0.0, 3.0, 0.5), np.arange(3.0, 6.0, 0.1), np.arange(6.0, 13.01, 0.5)]), 6))
 
 
 def yip_model(model):
@@ -268,7 +282,8 @@ def write_yield_input_package(out_dir, model, dynamic_intensity=None, *,
         the YIP grid (dE of :meth:`APLC.field_sensitivities`). Neither given: the static
         coronagraph alone.
     offsets_lod : array, optional
-        Off-axis PSF offsets [lambda0/D] (default 0 to 13 by 0.5).
+        Off-axis PSF offsets [lambda0/D] (default :data:`DEFAULT_OFFSETS_LOD`: 0.1 apart
+        from 3 to 6, where the core throughput bends, 0.5 elsewhere up to 13).
     stellar_diameters_lod : array
         Stellar angular diameters of the cube [lambda0/D], from 0, increasing.
     provenance : dict, optional
@@ -313,7 +328,7 @@ def write_yield_input_package(out_dir, model, dynamic_intensity=None, *,
         raise InputError("static_model must have the science grid and wavelengths of model")
     static = stellar_intensity_cube(smodel, diams)
     star = static + dynamic[None]
-    offsets = np.arange(0.0, 13.01, 0.5) if offsets_lod is None else np.asarray(offsets_lod)
+    offsets = np.asarray(DEFAULT_OFFSETS_LOD if offsets_lod is None else offsets_lod, float)
     psfs = offaxis_psfs(ymodel, offsets)
     u = ymodel.image_lod
     # np.interp holds the last value beyond the curve's end (it starts at 0, checked)
@@ -346,6 +361,10 @@ def write_yield_input_package(out_dir, model, dynamic_intensity=None, *,
                            "energy over entering energy, band mean) interpolated in radius; "
                            f"held beyond {sky_sep_lod[-1]:g} lambda0/D",
               "wavelengths_m": [float(w) for w in ymodel.wavelengths_m],
+              # the raw contrast's normalisation (ContrastMap.peak_per_lod2): a reader
+              # finds it in the off-axis PSFs (yieldao.contrast.yip), written for others
+              "unocculted_peak_per_lod2": float(np.mean(_energy_scale(ymodel))
+                                                / (u[1] - u[0]) ** 2),
               "dynamic_term": "modes" if modes is not None else
               ("map" if dynamic_intensity is not None else "none"),
               **prov}

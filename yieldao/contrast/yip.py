@@ -3,28 +3,40 @@
 A yield input package (YIP: the FITS folder AYO, EXOSIMS and pyEDITH read; the layout
 :mod:`yieldao.contrast.export` writes) is read with the community's reader, yippy
 (``yippy.Coronagraph``; an optional dependency, ``pip install yieldao[yip]``), and becomes
-a :class:`~yieldao.contrast.products.ContrastMap` the yield stage takes like its own:
+a :class:`~yieldao.contrast.products.ContrastMap` the yield stage takes like its own.
+yippy loads and checks the package, interpolates its stellar cube over the stellar
+diameter and gives the sky transmission; the photometry and the raw contrast are those of
+the package's own maps (issue 36: the package's map written as a YIP reads back to the
+same stable yield within 0.8 %), so that another tool's coronagraph and the package's
+compare like for like:
 
-* **separations**: the radii of the package's off-axis PSF offsets (its own nodes, no
-  extrapolation), from ``min_separation_lod`` on, where the core throughput is > 0;
-* **core throughput** and **core area**: yippy's photometry in a circular aperture of
-  ``aperture_radius_lod`` (0.7 lambda/D, the package's and yippy's default) centred on
-  the PSF peak;
-* **stellar leakage**: yippy's core mean stellar intensity (per pixel, as a fraction of
-  the energy entering the telescope) for a point star (``stellar_diameter_lod`` = 0: as
-  the package's own maps; the finite-star cube is the package's choice to read or not),
+* **separations**: the radii of the package's off-axis PSF offsets on the +x axis whose
+  core is inside the frame (its own nodes, no extrapolation), from
+  ``min_separation_lod`` on, where the core throughput is > 0;
+* **core throughput** and **core area**: the energy of each off-axis PSF in a circular
+  aperture of ``aperture_radius_lod`` (0.7 lambda/D, the package's and yippy's default)
+  centred on the source's own position, the contrast maps' photometry
+  (:func:`offaxis_core_throughput`: yippy centres it on the PSF's peak, which near the
+  mask collects 1.14x more at 4 lambda/D), linear between the offsets;
+* **stellar leakage**: the azimuthal mean of yippy's stellar intensity map (per pixel, as
+  a fraction of the energy entering the telescope; yippy interpolates the cube over the
+  stellar diameter) in one-pixel annuli about the star, the contrast maps' own profile
+  (:func:`stellar_intensity_profile`), for a point star (``stellar_diameter_lod`` = 0:
+  as the package's own maps; the finite-star cube is the package's choice to read or not),
   expressed as a raw contrast ``C = I_pix / (pixscale^2 peak_per_lod2)`` so that the
   yield stage's leakage ``C x peak_per_lod2 x core_area`` is the package's stellar
-  energy in the core. ``peak_per_lod2`` is the peak pixel of the package's farthest
-  off-axis PSF per (lambda/D)^2 (the coronagraphic PSF far from the mask); the yields do
-  not depend on this choice with the default floor reference (the leakage);
+  energy in the core. ``peak_per_lod2`` is the peak of the off-axis PSF of a fully
+  transmitted source per (lambda/D)^2, read at the source's own position
+  (:func:`unocculted_peak_per_lod2`; AYO's and pyEDITH's ``PSFpeak``), the normalisation
+  of the package's own maps; the noise floor ``f x C`` depends on it (issue 36: the
+  farthest PSF's maximum pixel, 0.83 of the peak, made C 1.21x too high);
 * **sky throughput**: yippy's occulter transmission curve (the radial mean of
   ``sky_trans.fits``).
 
 The package gives the *static* coronagraph: the stable scenario. The dynamic scenarios
 add a contrast map's dynamic term, ``C(V, r) = C_yip(r) + s (C_map(V, r) - C_map,0(r))``
-on the map's separations (:func:`with_dynamic_term`; yippy's curves are evaluated there,
-so the two grids are one): the package's AO residual leakage, scaled by ``s``
+on the map's separations (:func:`with_dynamic_term`; the package's curves are evaluated
+there, so the two grids are one): the package's AO residual leakage, scaled by ``s``
 (``--dynamic-scale``, default 1: the other coronagraph leaks the residual modes as the
 package's APLC does -- an assumption, since a YIP holds no field sensitivities; ``s``
 is the user's scaling of it, e.g. from the other design's own sensitivity study).
@@ -39,11 +51,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .._fourier import centered_coords
 from .._io import content_key, file_sha256
+from .._raster import annulus_means, disk_coverage
 from ..errors import InputError
 from .products import ContrastMap
 
-__all__ = ["contrast_map_from_yip", "with_dynamic_term", "load_yippy"]
+__all__ = ["contrast_map_from_yip", "with_dynamic_term", "load_yippy", "check_yip_headers",
+           "stellar_intensity_profile", "unocculted_peak_per_lod2", "offaxis_core_throughput",
+           "band_limited_samples", "EDGE_MARGIN_LOD"]
 
 #: Files a YIP must hold (yippy's defaults).
 YIP_FILES = ("stellar_intens.fits", "stellar_intens_diam_list.fits", "offax_psf.fits",
@@ -89,6 +105,240 @@ def _check_folder(path: Path) -> None:
                          f"{', '.join(missing)})")
 
 
+#: Smallest distance [lambda/D] from a source to the frame's edge for its PSF to be read
+#: (peak and core photometry, :func:`band_limited_samples`), and for the photometry the
+#: aperture's radius + 0.1: measured on the package's export (3 px per lambda/D, 20 %
+#: band, frame edge at 12.83 lambda/D), a 12 lambda/D source (0.83 from the edge) reads
+#: the map's unocculted peak within 7e-4 and its core throughput within 2e-3 (5e-5 farther
+#: in), a 12.5 lambda/D one (0.33) 11 % off: the periodic interpolation wraps the core
+#: round the edge.
+EDGE_MARGIN_LOD = 0.8
+#: Local grid of the core photometry [px per lambda/D] and its least half-width
+#: [lambda/D]: those of the contrast maps' photometry
+#: (``yieldao.coronagraph.throughput.offaxis_photometry``), so that a package's own
+#: export reads back to its map's core throughput.
+LOCAL_SAMPLING_PX_PER_LOD = 8.0
+LOCAL_HALF_WIDTH_LOD = 1.5
+
+
+def _offsets_xy(offsets) -> np.ndarray:
+    """(n, 2) source offsets (x, y) [lambda/D] of an ``offax_psf_offset_list`` array:
+    (n, 2), its transpose (2, n), or (n,) offsets along x (yippy's ``OffAx`` reads the
+    same three layouts)."""
+    off = np.asarray(offsets, float)
+    if off.ndim == 1:
+        return np.column_stack([off, np.zeros_like(off)])
+    if off.ndim == 2 and off.shape[1] != 2 and off.shape[0] == 2:
+        off = off.T
+    if off.ndim != 2 or off.shape[1] != 2:
+        raise InputError(f"offax_psf_offset_list.fits has shape {off.shape}: expected (n, 2) "
+                         "source offsets (x, y) [lambda/D]")
+    return off
+
+
+def band_limited_samples(image: np.ndarray, xs_px, ys_px) -> np.ndarray:
+    """Values (len(ys), len(xs)) of a sampled image at the points (x, y) of a grid, between
+    its pixels, by trigonometric (band-limited) interpolation: ``(1 / M^2) Re sum_k F[k]
+    exp(2 pi i k . x / M)`` with ``F`` the image's DFT and ``x`` in 0-based pixels
+    (column, row).
+
+    Exact at the pixel centres, and between them for an image sampled above its Nyquist
+    rate that holds its light inside the frame -- an off-axis PSF away from the frame's
+    edge (:data:`EDGE_MARGIN_LOD`): the band-averaged intensity is band-limited to
+    ``lambda0 / lambda_min`` cycles per lambda0/D (the pupil's autocorrelation), 1.11 for a
+    20 % band, under the 1.5 of 3 px per lambda0/D.
+    """
+    img = np.asarray(image, float)
+    my, mx = img.shape
+    ey = np.exp(2j * np.pi * np.outer(np.atleast_1d(ys_px), np.fft.fftfreq(my)))
+    ex = np.exp(2j * np.pi * np.outer(np.atleast_1d(xs_px), np.fft.fftfreq(mx)))
+    return np.real(ey @ np.fft.fft2(img) @ ex.T) / (mx * my)
+
+
+def _source_pixels(shape, offsets_xy_lod, pixscale_lod: float):
+    """(x_px, y_px, distance to the frame's edge [lambda/D]) of each source: the star at
+    pixel M/2 of each axis (yippy's ``OffAx``: ``center_x = shape / 2``)."""
+    my, mx = shape
+    off = np.asarray(offsets_xy_lod, float)
+    x_px, y_px = mx / 2 + off[:, 0] / pixscale_lod, my / 2 + off[:, 1] / pixscale_lod
+    edge_lod = np.minimum.reduce([x_px + 0.5, mx - 0.5 - x_px, y_px + 0.5,
+                                  my - 0.5 - y_px]) * pixscale_lod
+    return x_px, y_px, edge_lod
+
+
+def unocculted_peak_per_lod2(psfs, offsets_xy_lod, pixscale_lod: float, path=None) -> float:
+    """Peak of the off-axis PSF of a fully transmitted source per (lambda/D)^2, as a
+    fraction of the source's energy (the YIP's image unit): the raw contrast's
+    normalisation.
+
+    The convention followed is AYO's, as pyEDITH ports it (``src/pyEDITH/coronagraphs.py``,
+    ``ToyModelCoronagraph.load_configuration``: ``Istar = contrast x PSFpeak``, the
+    stellar intensity per pixel is the raw contrast times the peak of the off-axis PSF per
+    pixel; the YIP reader of pyEDITH 2025, ``src/pyEDITH/components/coronagraphs.py``,
+    ``CoronagraphYIP.load_configuration``, takes that peak as each off-axis PSF's
+    maximum): the contrast of the package's maps is relative to the same peak, the
+    unocculted coronagraphic PSF
+    (:attr:`~yieldao.contrast.products.ContrastMap.peak_per_lod2`). yippy's own
+    ``raw_contrast`` (``yippy/performance.py``, ``compute_raw_contrast_curve``) and
+    EXOSIMS' ``core_contrast`` divide by the *local* core throughput instead, a different
+    quantity; their ``core_mean_intensity`` (EXOSIMS' ``process_opticalsys_package``, the
+    radial mean of ``stellar_intens``) is what this module divides.
+
+    A PSF's maximum pixel is its peak only when the source sits on a pixel centre: the
+    package's 13 lambda/D source lies past the frame's last pixel (12.67 lambda/D), so
+    that pixel is 1/3 lambda/D from the peak and reads 0.829 of it (the reader read 0.183
+    against the map's 0.221, hence raw contrasts 1.21x too high), and sources between two
+    pixels read 0.956. Here each PSF is read *at its source's position* by band-limited
+    interpolation (:func:`band_limited_samples`; sources at least
+    :data:`EDGE_MARGIN_LOD` inside the frame), and the brightest is the unocculted peak
+    (near the mask the PSF is dimmer; far from it, within 2.5e-3 of the package's
+    unocculted peak: the mask's Babinet term).
+    """
+    psf = np.asarray(psfs, float)
+    x_px, y_px, edge_lod = _source_pixels(psf.shape[-2:], offsets_xy_lod, pixscale_lod)
+    inside = np.flatnonzero(edge_lod >= EDGE_MARGIN_LOD)
+    if inside.size == 0:
+        where = "" if path is None else f"--yip {str(path)!r}: "
+        raise InputError(f"{where}no off-axis PSF source lies {EDGE_MARGIN_LOD:g} lambda/D "
+                         "inside the frame: the unocculted PSF peak (the raw contrast's "
+                         "normalisation) is unknown")
+    values = [band_limited_samples(psf[i], x_px[i], y_px[i])[0, 0] for i in inside]
+    return float(max(values)) / pixscale_lod ** 2
+
+
+def offaxis_core_throughput(psfs, offsets_xy_lod, pixscale_lod: float,
+                            aperture_radius_lod: float = 0.7):
+    """Core throughput of each off-axis PSF on the +x axis: its energy (the YIP's unit, a
+    fraction of the source's) in a disk of ``aperture_radius_lod`` centred on the source's
+    own position, as the contrast maps' photometry
+    (``yieldao.coronagraph.throughput.offaxis_photometry``, "aperture"): the PSF
+    band-limited-interpolated (:func:`band_limited_samples`) onto a local grid of
+    :data:`LOCAL_SAMPLING_PX_PER_LOD` px per lambda/D, weighted by each local pixel's
+    exact area inside the disk (:func:`yieldao._raster.disk_coverage`).
+
+    Returns (separations [lambda/D] (n,), throughputs (n,)), increasing, for the sources
+    of the row of offsets nearest y = 0 with x >= 0 (yippy's performance axis,
+    ``yippy/performance.py``, ``_iter_xaxis_positions``) whose core lies inside the frame
+    (:data:`EDGE_MARGIN_LOD`, or the aperture radius + 0.1 lambda/D if wider).
+
+    Not yippy's throughput: yippy (``compute_throughput_curve``) centres the aperture on
+    the PSF's peak ("to match AYO's behavior") and EXOSIMS' ``process_opticalsys_package``
+    on its centroid; near the occulting mask the mask pushes the peak outwards (0.53
+    lambda/D for a source at 3.5, 0.34 at 4, for the package's APLC) and those apertures
+    collect more: yippy / this = 1.55, 1.14, 1.02, 1.003 at 3.5, 4, 4.5, 5 lambda/D on
+    the package's export (issue 36). The yield stage's own coronagraph is photometered on
+    the source's position, so a package read here is too, and designs compare like for
+    like.
+    """
+    psf = np.asarray(psfs, float)
+    off = np.asarray(offsets_xy_lod, float)
+    x_px, y_px, edge_lod = _source_pixels(psf.shape[-2:], off, pixscale_lod)
+    y_axis = off[np.argmin(np.abs(off[:, 1])), 1]
+    margin = max(EDGE_MARGIN_LOD, aperture_radius_lod + 0.1)
+    row = np.flatnonzero((off[:, 1] == y_axis) & (off[:, 0] >= 0) & (edge_lod >= margin))
+    half = max(LOCAL_HALF_WIDTH_LOD, aperture_radius_lod)
+    m = 2 * int(np.ceil(half * LOCAL_SAMPLING_PX_PER_LOD))
+    du = 1.0 / LOCAL_SAMPLING_PX_PER_LOD
+    v = centered_coords(m, du)                     # as offaxis_photometry's local grid
+    weight = disk_coverage(v, aperture_radius_lod, du) * (du / pixscale_lod) ** 2
+    thr = np.array([np.sum(weight * band_limited_samples(
+        psf[i], x_px[i] + v / pixscale_lod, y_px[i] + v / pixscale_lod)) for i in row])
+    sep = np.hypot(off[row, 0], off[row, 1])
+    order = np.argsort(sep)
+    return sep[order], thr[order]
+
+
+#: Header keys of ``stellar_intens.fits`` the reader and yippy divide by or scale with,
+#: each > 0: (required, unit). yippy reads only this file's header.
+_HEADER_KEYS = {"PIXSCALE": (True, "lambda/D per pixel"), "D": (True, "m"),
+                "LAMBDA": (True, "um"), "D_INSC": (False, "m"), "MINLAM": (False, "um"),
+                "MAXLAM": (False, "um")}
+
+
+def check_yip_headers(path) -> None:
+    """Refuse, naming the file and the key, a package whose ``stellar_intens.fits``
+    header lacks or holds a non-numeric, non-finite or non-positive ``PIXSCALE``, ``D``
+    or ``LAMBDA`` (yippy divides by the pixel scale, the package's lambda/D needs the
+    other two), a bad optional ``D_INSC`` / ``MINLAM`` / ``MAXLAM``, ``MINLAM >= MAXLAM``,
+    a star (``XCENTER``/``YCENTER``) outside the frame, or another image whose own
+    ``PIXSCALE`` differs (EXOSIMS reads each file's; yippy, the first's)."""
+    from astropy.io import fits
+    path = Path(path)
+    where = f"--yip {str(path)!r}: stellar_intens.fits"
+
+    def number(hdr, key, label):
+        try:
+            value = float(hdr[key])
+        except (TypeError, ValueError):
+            raise InputError(f"{label} {key} = {hdr[key]!r} is not a number") from None
+        if not np.isfinite(value):
+            raise InputError(f"{label} {key} = {value!r} must be finite")
+        return value
+
+    try:
+        hdr = fits.getheader(path / "stellar_intens.fits", 0)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{where} is not a readable FITS file ({exc})") from None
+    values = {}
+    for key, (required, unit) in _HEADER_KEYS.items():
+        if key not in hdr:
+            if required:
+                raise InputError(f"{where} has no {key} header card (> 0 [{unit}]): the "
+                                 "package's lambda/D and pixel scale are unknown")
+            continue
+        values[key] = number(hdr, key, where)
+        if not values[key] > 0:
+            raise InputError(f"{where} {key} = {values[key]!r} must be > 0 [{unit}]")
+    if "MINLAM" in values and "MAXLAM" in values and values["MINLAM"] >= values["MAXLAM"]:
+        raise InputError(f"{where} MINLAM = {values['MINLAM']:g} must be below MAXLAM = "
+                         f"{values['MAXLAM']:g} [um]")
+    for key, axis in (("XCENTER", "NAXIS1"), ("YCENTER", "NAXIS2")):
+        if key in hdr:
+            c, m = number(hdr, key, where), int(hdr.get(axis, 0))
+            if not -0.5 <= c <= m - 0.5:
+                raise InputError(f"{where} {key} = {c:g} must be a pixel of the "
+                                 f"{m}-px frame (-0.5 to {m - 0.5:g}, 0-based)")
+    for name in ("offax_psf.fits", "sky_trans.fits"):
+        try:
+            other = fits.getheader(path / name, 0)
+        except (OSError, ValueError) as exc:
+            raise InputError(f"--yip {str(path)!r}: {name} is not a readable FITS file "
+                             f"({exc})") from None
+        if "PIXSCALE" in other:
+            own = number(other, "PIXSCALE", f"--yip {str(path)!r}: {name}")
+            if not np.isclose(own, values["PIXSCALE"], rtol=1e-9, atol=0):
+                raise InputError(f"--yip {str(path)!r}: {name} PIXSCALE = {own:g} differs "
+                                 f"from stellar_intens.fits' {values['PIXSCALE']:g} "
+                                 "[lambda/D per pixel]")
+
+
+def stellar_intensity_profile(image: np.ndarray, center_xy_px, pixscale_lod: float,
+                              separations_lod) -> np.ndarray:
+    """Azimuthal mean of a stellar intensity map at ``separations_lod``: its means in
+    one-pixel annuli about the star (:func:`yieldao._raster.annulus_means`, the contrast
+    maps' own profile), linear in the separation between the annuli's mean radii.
+
+    yippy's ``core_mean_intensity`` (the radial mean EXOSIMS' ``process_opticalsys_package``
+    writes as ``core_mean_intensity.fits``) is the same quantity in ``M / 2`` bins up to
+    the frame's corner, 1.41 px (0.47 lambda/D) wide, linear between their centres: on the
+    package's own export (tests/test_yip_input.py) it reads 0.86-1.36x the map inside the
+    dark hole and 1.4x / 2.2x in its edge annuli, where the profile halves within a
+    pixel; one-pixel annuli read 0.90-1.06x and 1.16x / 1.23x. What remains is the YIP
+    itself: its grid puts the star on a pixel, the map's between four (the same field
+    computed on both grids differs by 0.80-1.14x annulus by annulus), and its images are
+    energies per pixel, which weigh each wavelength by its pixel solid angle
+    (lambda0/lambda)^2 where the map's contrast weighs them equally (-7 to +13 %); the dark
+    hole's area-weighted mean agrees within 2 %.
+    """
+    img = np.asarray(image, float)
+    my, mx = img.shape
+    y, x = np.mgrid[:my, :mx]
+    # in pixels, so that the pixels on the axes (integer radii) fall in their own annulus
+    r_px = np.hypot(x - center_xy_px[0], y - center_xy_px[1])
+    sep_px, prof = annulus_means(r_px, img, 1.0)
+    return np.interp(np.asarray(separations_lod, float), sep_px * pixscale_lod, prof)
+
+
 def contrast_map_from_yip(path, *, collecting_area_m2: float,
                           separations_lod=None,
                           aperture_radius_lod: float = 0.7,
@@ -103,8 +353,9 @@ def contrast_map_from_yip(path, *, collecting_area_m2: float,
     collecting_area_m2 : float
         The telescope's collecting area [m^2] (a YIP states the diameters, not the area).
     separations_lod : array, optional
-        Separations to evaluate yippy's curves at (its interpolation between the offsets),
-        e.g. a contrast map's, inside the package's offsets; default: the offsets' radii.
+        Separations to evaluate the curves at (linear between the offsets, as yippy's),
+        e.g. a contrast map's, inside the package's photometered offsets; default: the
+        offsets' radii.
     aperture_radius_lod : float
         Photometric aperture radius [lambda/D].
     stellar_diameter_lod : float
@@ -119,34 +370,40 @@ def contrast_map_from_yip(path, *, collecting_area_m2: float,
         raise InputError(f"collecting_area_m2 = {collecting_area_m2!r} must be > 0")
     if not 0 < aperture_radius_lod <= 3:
         raise InputError(f"aperture_radius_lod = {aperture_radius_lod!r} must be in (0, 3]")
+    check_yip_headers(path)                  # before yippy, which divides by them
     yippy = load_yippy()
     from lod_unit import lod
     coro = yippy.Coronagraph(path, aperture_radius_lod=float(aperture_radius_lod))
     h = coro.header
-    if h.diameter is None or h.lambda0 is None:
-        raise InputError(f"--yip {str(path)!r}: stellar_intens.fits states no D [m] or "
-                         "LAMBDA [um]; the package's lambda/D is unknown")
-    offsets = np.asarray(fits.getdata(path / "offax_psf_offset_list.fits"), float)
-    radii = np.unique(np.round(np.hypot(*offsets.reshape(-1, 2).T), 9))
-    sep = radii[radii >= min_separation_lod]
+    offsets = _offsets_xy(fits.getdata(path / "offax_psf_offset_list.fits"))
+    psf = np.asarray(fits.getdata(path / "offax_psf.fits"), float)
+    if psf.ndim != 3 or psf.shape[0] != offsets.shape[0]:
+        raise InputError(f"--yip {str(path)!r}: offax_psf.fits has shape {psf.shape}, "
+                         f"expected ({offsets.shape[0]}, M, M): one PSF per offset")
+    pix = float(coro.pixel_scale_arcsec.value)          # lambda/D per pixel
+    nodes, node_thr = offaxis_core_throughput(psf, offsets, pix, aperture_radius_lod)
+    if nodes.size < 2:
+        raise InputError(f"--yip {str(path)!r}: fewer than two off-axis PSFs on the +x axis "
+                         f"with their core inside the frame")
+    sep = nodes[nodes >= min_separation_lod]
     if separations_lod is not None:
         want = np.asarray(separations_lod, float)
-        if want.size and (want[0] < radii[0] or want[-1] > radii[-1]):
+        if want.size and (want[0] < nodes[0] or want[-1] > nodes[-1]):
             raise InputError(f"--yip {str(path)!r}: its off-axis PSFs span "
-                             f"{radii[0]:g}-{radii[-1]:g} lambda/D, the separations asked "
+                             f"{nodes[0]:g}-{nodes[-1]:g} lambda/D, the separations asked "
                              f"{want[0]:g}-{want[-1]:g}")
         sep = want
     if sep.size < 2:
         raise InputError(f"--yip {str(path)!r}: fewer than two off-axis PSF offsets beyond "
                          f"{min_separation_lod:g} lambda/D")
-    pix = float(coro.pixel_scale_arcsec.value)          # lambda/D per pixel
-    thr = np.asarray(coro.throughput(sep * lod), float)
-    area = np.asarray(coro.core_area(sep * lod), float)
-    star = np.asarray(coro.core_mean_intensity(sep * lod, stellar_diameter_lod * lod), float)
+    # linear between the offsets, as yippy's curves (interp_order = 1)
+    thr = np.interp(sep, nodes, node_thr)
+    area = np.full(sep.shape, np.pi * aperture_radius_lod ** 2)
+    star = stellar_intensity_profile(
+        np.asarray(coro.stellar_intens(stellar_diameter_lod * lod), float),
+        (float(coro.stellar_intens.center_x), float(coro.stellar_intens.center_y)), pix, sep)
     sky = np.clip(np.asarray(coro.occulter_transmission(sep * lod), float), 0.0, 1.0)
-    psf = np.asarray(fits.getdata(path / "offax_psf.fits"), float)
-    far = int(np.argmax(np.hypot(*offsets.reshape(-1, 2).T)))
-    peak = float(psf.reshape(psf.shape[0], -1)[far].max()) / pix ** 2
+    peak = unocculted_peak_per_lod2(psf, offsets, pix, path)
     # behind the mask, and for PSFs past the image's edge, no planet is seen: the map
     # holds the separations with a core throughput
     seen = np.flatnonzero(thr > 1e-6 * max(thr.max(), 0.0)) if thr.max() > 0 else []
@@ -154,10 +411,11 @@ def contrast_map_from_yip(path, *, collecting_area_m2: float,
     sep, thr, area, star, sky = (a[span] for a in (sep, thr, area, star, sky))
     if sep.size < 2:
         raise InputError(f"--yip {str(path)!r}: no off-axis throughput at two separations")
-    for name, arr in (("core throughput", thr), ("core area", area),
-                      ("stellar intensity", star), ("sky transmission", sky)):
+    for name, arr in (("core throughput", thr), ("stellar intensity", star),
+                      ("sky transmission", sky)):
         if not np.all(np.isfinite(arr)):
-            raise InputError(f"--yip {str(path)!r}: yippy gives a non-finite {name}")
+            raise InputError(f"--yip {str(path)!r}: non-finite {name} (the package's FITS "
+                             "data hold NaN, inf or, for the stellar intensity, values <= 0)")
     if not peak > 0 or np.any(area <= 0):
         raise InputError(f"--yip {str(path)!r}: empty off-axis PSFs")
     raw = np.maximum(star, 0.0) / (pix ** 2 * peak)

@@ -18,6 +18,7 @@ import numpy as np
 
 from .._fitsmeta import config_hdu, fits_text, stamp_header
 from .._io import atomic_path
+from .._raster import annulus_means
 from ..defaults import LUVOIR_A_DIAMETER_M, SERIES_NAMES, TABLE1
 from ..errors import InputError, check_choice, check_finite, check_shape
 from ..products import CoronagraphPhotometry
@@ -223,15 +224,7 @@ class ContrastSensitivity:
             else float(bin_width_lod)
         if not width > 0:
             raise InputError(f"bin_width_lod = {bin_width_lod!r} must be > 0")
-        r = self.separation_map_lod().ravel()
-        idx = np.floor(r / width).astype(int)
-        counts = np.bincount(idx)
-        used = np.flatnonzero(counts)
-        flat = maps.reshape(-1, r.size)
-        sums = np.stack([np.bincount(idx, weights=row, minlength=counts.size) for row in flat])
-        prof = sums[:, used] / counts[used]
-        sep = np.bincount(idx, weights=r)[used] / counts[used]
-        return sep, prof.reshape(maps.shape[:-2] + (used.size,))
+        return annulus_means(self.separation_map_lod(), maps, width)
 
     def mode_table(self, rms_m: float = 10e-12) -> dict:
         """Per-mode dark-hole statistics of |dE_i|^2 for ``rms_m`` RMS (Table 1, column 3).
