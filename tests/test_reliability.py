@@ -1,5 +1,6 @@
 """Issue 29: no silent wrong answer from a catalogue or a cube, every error before the work
 and in the user's words. Each case goes through the command line, as a user would."""
+import importlib.util
 import os
 import signal
 import subprocess
@@ -198,3 +199,87 @@ def test_sigterm_ends_like_ctrl_c(tmp_path):
     assert "Traceback" not in err
     left = [p.name for p in out.rglob("*")] if out.exists() else []
     assert not [n for n in left if n.endswith(".part") or n.startswith(".incomplete")], left
+
+
+# ----------------------------------------------------------------------------- yield input packages (issue 36)
+@pytest.fixture(scope="module")
+def small_yip(tmp_path_factory):
+    """A small but real yield input package (64-px LUVOIR-A APLC, 3 wavelengths; +-13
+    lambda/D, the yield's working angles), as ``yieldao contrast --yip-magnitude`` writes."""
+    import dataclasses
+
+    from yieldao.contrast.export import write_yield_input_package
+    from yieldao.coronagraph.aplc import make_aplc
+    from yieldao.coronagraph.apodizer import default_apodizer
+    from yieldao.coronagraph.design_default import luvoir_pupil_transmission
+    from yieldao.coronagraph.throughput import offaxis_photometry
+    from yieldao.defaults import CoronagraphParams
+    params = dataclasses.replace(CoronagraphParams(), image_half_width_lod=13.0, n_wavelengths=3)
+    model = make_aplc(luvoir_pupil_transmission(64), default_apodizer(64), params)
+    sky_sep = np.arange(0.0, 13.01, 0.25)
+    _, _, sky = offaxis_photometry(model, sky_sep)
+    return write_yield_input_package(tmp_path_factory.mktemp("yip") / "pkg", model,
+                                     sky_throughput=(sky_sep, sky),
+                                     offsets_lod=np.arange(0.0, 13.01, 0.5),
+                                     stellar_diameters_lod=(0.0, 0.1))
+
+
+def _edited_yip(src: Path, dst: Path, name: str, key: str, value) -> Path:
+    import shutil
+    shutil.copytree(src, dst)
+    with fits.open(dst / name, mode="update") as hdul:
+        if value is None:
+            del hdul[0].header[key]
+        else:
+            hdul[0].header[key] = value
+    return dst
+
+
+@pytest.mark.parametrize("name, key, value, needle", [
+    ("stellar_intens.fits", "PIXSCALE", 0.0, "PIXSCALE = 0.0 must be > 0"),
+    ("stellar_intens.fits", "PIXSCALE", -0.25, "PIXSCALE = -0.25 must be > 0"),
+    ("stellar_intens.fits", "PIXSCALE", "nan", "PIXSCALE = nan must be finite"),
+    ("stellar_intens.fits", "PIXSCALE", None, "has no PIXSCALE header card"),
+    ("stellar_intens.fits", "PIXSCALE", "a third", "PIXSCALE = 'a third' is not a number"),
+    ("stellar_intens.fits", "D", 0.0, "D = 0.0 must be > 0 [m]"),
+    ("stellar_intens.fits", "LAMBDA", None, "has no LAMBDA header card"),
+    ("stellar_intens.fits", "MINLAM", 0.7, "MINLAM = 0.7 must be below MAXLAM"),
+    ("stellar_intens.fits", "XCENTER", 300.0, "XCENTER = 300 must be a pixel"),
+    ("offax_psf.fits", "PIXSCALE", 0.5, "offax_psf.fits PIXSCALE = 0.5 differs"),
+])
+def test_a_yip_with_a_bad_header_is_a_one_line_input_error(small_yip, tmp_path, capsys, name,
+                                                           key, value, needle):
+    # issue 36: PIXSCALE = 0 was an internal error (exit 1) from deep inside yippy
+    bad = _edited_yip(small_yip, tmp_path / "bad", name, key, value)
+    assert main(["yield", "--yip", str(bad), "--scenario", "stable", "--no-progress",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("yieldao yield: error: --yip "), err
+    assert name in err[0] and needle in err[0], err[0]
+    assert _files(tmp_path / "o") == []
+
+
+def test_dynamic_scale_without_yip_and_contrast_is_said_to_be_ignored(small_yip, tmp_path,
+                                                                     capsys):
+    # issue 36: --dynamic-scale scales the maps' dynamic term added to a YIP; without
+    # --yip (or without the maps) it was silently ignored
+    cat = pd.read_csv(default_catalog_path())
+    cat[cat["distance_pc"] < 6.0].to_csv(tmp_path / "cat.csv", index=False)
+    to_fits(example_contrast_map(magnitudes=[-4.0, 0.0, 4.0]), tmp_path / "ao.fits")
+    common = ["--scenario", "stable", "--catalog", str(tmp_path / "cat.csv"), "--planets",
+              "50", "--no-progress", "--set", "yields.mission_time_yr=0.2"]
+    assert main(["yield", "--contrast", str(tmp_path / "ao.fits"), "--dynamic-scale", "2",
+                 *common, "--out", str(tmp_path / "map")]) == 0
+    err = capsys.readouterr().err
+    assert "yieldao yield: warning: --dynamic-scale 2 is ignored" in err
+    assert "--yip" in err and "Traceback" not in err
+    assert main(["yield", "--contrast", str(tmp_path / "ao.fits"), *common,
+                 "--out", str(tmp_path / "plain")]) == 0
+    assert "warning" not in capsys.readouterr().err           # not given: nothing said
+    if importlib.util.find_spec("yippy") is None:
+        return
+    assert main(["yield", "--yip", str(small_yip), "--dynamic-scale", "0.5", *common,
+                 "--out", str(tmp_path / "yip")]) == 0
+    err = capsys.readouterr().err
+    assert "--dynamic-scale 0.5 is ignored" in err and "--contrast" in err
+    assert "Traceback" not in err

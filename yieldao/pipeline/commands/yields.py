@@ -47,13 +47,15 @@ def add_arguments(parser) -> None:
                              "(required unless --yip with --scenario stable)")
     parser.add_argument("--yip", metavar="DIR",
                         help="coronagraph from a yield input package written by another "
-                             "tool, read with yippy (static contrast, core and sky "
-                             "throughput): the stable scenario; with --contrast the maps' "
-                             "dynamic terms x --dynamic-scale are added to it "
-                             "(yieldao.contrast.yip; yippy keeps its cache in DIR)")
-    parser.add_argument("--dynamic-scale", type=float, default=1.0, metavar="S",
-                        help="with --yip: factor on the contrast maps' dynamic term "
-                             "(default 1: the package's APLC sensitivity)")
+                             "tool, read with yippy and photometered as the contrast maps "
+                             "(static contrast, core and sky throughput): the stable "
+                             "scenario; with --contrast the maps' dynamic terms x "
+                             "--dynamic-scale are added to it (yieldao.contrast.yip; yippy "
+                             "keeps its cache in DIR)")
+    parser.add_argument("--dynamic-scale", type=float, default=None, metavar="S",
+                        help="with --yip and --contrast: factor on the contrast maps' "
+                             "dynamic term (default 1: the package's APLC sensitivity; "
+                             "ignored, with a warning, otherwise)")
     parser.add_argument("--contrast-no-ao", metavar="MAPFILE",
                         help="open-loop ContrastMap FITS (enables scenario no-ao)")
     parser.add_argument("--floor", default=None, metavar="F1,F2", type=fraction_list,
@@ -75,6 +77,15 @@ def add_arguments(parser) -> None:
     add_telescope_argument(parser)
 
 
+def _warn_ignored_dynamic_scale(args) -> None:
+    """``--dynamic-scale`` scales the maps' dynamic term added to a yield input package:
+    legal but ignored without both ``--yip`` and ``--contrast``, so said on stderr."""
+    if args.dynamic_scale is not None and (args.yip is None or args.contrast is None):
+        print(f"yieldao {COMMAND}: warning: --dynamic-scale {args.dynamic_scale:g} is "
+              "ignored: it scales the contrast maps' dynamic term added to a yield input "
+              "package, so it needs both --yip DIR and --contrast MAPFILE", file=sys.stderr)
+
+
 def _maps(args, config, scenarios):
     """(AO map, no-AO map or None) of the command line: the contrast maps, or a yield
     input package's coronagraph (``--yip``) alone or with the maps' dynamic terms."""
@@ -92,10 +103,11 @@ def _maps(args, config, scenarios):
         args.yip, collecting_area_m2=pupil_collecting_area_m2(pupil.transmission, pupil.diameter_m),
         separations_lod=None if cmap is None else cmap.separation_lod,
         aperture_radius_lod=config.coronagraph.core_radius_lod)
+    scale = 1.0 if args.dynamic_scale is None else args.dynamic_scale
     print(f"yield input package {args.yip}: D = {static.diameter_m:g} m, "
           f"{static.separation_lod[0]:g}-{static.separation_lod[-1]:g} lambda/D, core "
           f"throughput <= {static.core_throughput.max():.3f}"
-          + (f"; dynamic terms of {args.contrast} x {args.dynamic_scale:g}" if cmap else ""))
+          + (f"; dynamic terms of {args.contrast} x {scale:g}" if cmap else ""))
     if cmap is None:
         other = [s for s in scenarios if s != "stable"]
         if other:
@@ -103,8 +115,8 @@ def _maps(args, config, scenarios):
                              f"{', '.join(other)} need(s) the AO maps (--contrast, "
                              "--contrast-no-ao) whose dynamic terms are added to it")
         return static, None
-    return (with_dynamic_term(static, cmap, args.dynamic_scale),
-            None if no_ao is None else with_dynamic_term(static, no_ao, args.dynamic_scale))
+    return (with_dynamic_term(static, cmap, scale),
+            None if no_ao is None else with_dynamic_term(static, no_ao, scale))
 
 
 def run(args, config) -> int:
@@ -121,6 +133,7 @@ def run(args, config) -> int:
     if args.yip and not args.contrast:
         default = ["stable"]                     # a YIP alone is the static coronagraph
     scenarios = tuple(args.scenario or default)
+    _warn_ignored_dynamic_scale(args)
     cmap, no_ao = _maps(args, config, scenarios)
     catalog = load_catalog(args.catalog)
     print(catalog.summary())
