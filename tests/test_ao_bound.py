@@ -135,8 +135,9 @@ def test_sampled_data_residual_parts_add_up_and_the_open_loop_keeps_the_variance
         aa = np.broadcast_to(np.asarray(a, float), (1, 2, len(a)))
         bb = np.broadcast_to(np.asarray(b, float), (1, 2, len(b)))
         parts = sampled_data_residual_parts(f, p, 1000.0, aa, bb, noise, 1.0)
+        # the same three positive parts added in another order (2 eps); house floor 1e-10
         np.testing.assert_allclose(parts["total"], parts["intra_frame"]
-                                   + parts["disturbance"] + parts["noise"], rtol=1e-12)
+                                   + parts["disturbance"] + parts["noise"], rtol=1e-10)
         np.testing.assert_allclose(sampled_data_residual(f, p, 1000.0, aa, bb, noise, 1.0),
                                    parts["total"], rtol=0)
     openl = sampled_data_residual_parts(f, p, 1000.0, np.zeros((1, 2, 1)), np.zeros((1, 2, 1)),

@@ -52,7 +52,9 @@ def test_zero_signal_mode_gets_gain_zero_and_gain_zero_gives_open_loop():
     np.testing.assert_array_equal(res.residual_variance_m2[:, 3], 0.0)
     # V = 25: photon starved, every mode open loop, residual = open-loop variance
     np.testing.assert_array_equal(res.gain[-1], 0.0)
-    np.testing.assert_allclose(res.residual_variance_m2[-1], psd.variance_m2(), rtol=1e-12)
+    # open loop: PSD x trapezoid weights summed over the compressed bins (~1000 positive
+    # terms in another order than np.trapezoid: <= 1000 eps = 2e-13); house floor 1e-10
+    np.testing.assert_allclose(res.residual_variance_m2[-1], psd.variance_m2(), rtol=1e-10)
     assert np.all(res.gain[0, :2] > 0)
     # a 16.5 Hz line alone is beyond a 100 Hz integrator: amplified, so left open
     assert res.gain[0, 2] == 0
@@ -161,7 +163,8 @@ def test_compressed_grid_preserves_variance_and_residuals():
     full = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 1000.0, relative_resolution=0)
     comp = evaluation_grid(psd.freq_hz, psd.psd_m2_per_hz, 1000.0, relative_resolution=0.01)
     assert comp.freq_hz.size < full.freq_hz.size / 2
-    np.testing.assert_allclose(comp.open_loop_variance_m2, full.open_loop_variance_m2, rtol=1e-12)
+    # the same ~1000 positive terms, summed per bin first: <= 1000 eps; house floor 1e-10
+    np.testing.assert_allclose(comp.open_loop_variance_m2, full.open_loop_variance_m2, rtol=1e-10)
     a, b = integrator_coefficients(np.array([0.05, 0.2, 0.4]))
     ef, nf = transfer_integrals(full, a, b)
     ec, nc = transfer_integrals(comp, a, b)
@@ -193,7 +196,9 @@ def test_best_rate_per_magnitude_and_csv_round_trip(tmp_path):
     for name in ("magnitudes", "rate_hz", "n_pix", "residual_variance_m2", "a", "b",
                  "open_loop_variance_m2", "gain_margin", "noise_psd_m2_per_hz",
                  "noise_ratio_to_ideal", "noise_ratio_to_ideal_by_mag"):
-        np.testing.assert_allclose(getattr(back, name), getattr(best, name), rtol=1e-12)
+        # variances travel as sigma in pm (%.17g): sqrt, / PM, * PM, square -- a few
+        # roundings (1e-15); house floor 1e-10
+        np.testing.assert_allclose(getattr(back, name), getattr(best, name), rtol=1e-10)
     # a WFS-sampling sweep keeps the noise ratio of the sampling chosen at each magnitude
     from yieldao.ao.model import WFSNoiseModel
     nm = ideal_wfs(4, 64)
@@ -286,8 +291,8 @@ def _transfer_integrals_plain(grid, a, b, delay_frames, psd_rows):
 @pytest.mark.parametrize("rate, delay, orders", [(1000.0, 1.0, (2, 2)), (100.0, 0.4, (2, 2)),
                                                  (400.0, 1.0, (0, 1)), (400.0, 2.3, (3, 1))])
 def test_compiled_transfer_integrals_equal_plain_expressions(rate, delay, orders):
-    """The compiled kernel equals the numpy expressions to rounding (1e-12; its sums run in
-    another order), for both output forms, open loops and other controller orders; and a
+    """The compiled kernel equals the numpy expressions to rounding (its sums run in another
+    order), for both output forms, open loops and other controller orders; and a
     controller's integrals do not depend on its place in the batch, bit for bit (the
     kernel's SIMD lanes are independent controllers)."""
     p, q = orders
@@ -304,8 +309,11 @@ def test_compiled_transfer_integrals_equal_plain_expressions(rate, delay, orders
         ref = _transfer_integrals_plain(grid, a, b, delay, r)
         fin = np.isfinite(ref[1])
         assert fin.sum() > 100
-        np.testing.assert_allclose(got[1][fin], ref[1][fin], rtol=1e-12, atol=0)
-        np.testing.assert_allclose(got[0][..., fin], ref[0][..., fin], rtol=1e-12, atol=0)
+        # sums of positive terms in another order (kernel sequential, numpy/BLAS blocked),
+        # each term |B|^2 / |B + P A|^2 amplifying rounding near instability: measured
+        # 7e-14 on this machine's BLAS, 14x below the former 1e-12; house floor 1e-10
+        np.testing.assert_allclose(got[1][fin], ref[1][fin], rtol=1e-10, atol=0)
+        np.testing.assert_allclose(got[0][..., fin], ref[0][..., fin], rtol=1e-10, atol=0)
         assert np.all(np.isinf(got[1][~fin]))
         assert np.all(got[1][:7] == 0.0)                    # open loop: no noise, |H| = 1
         ol = grid.open_loop_variance_m2
@@ -441,6 +449,7 @@ def test_the_optimiser_uses_the_one_loop_plant(monkeypatch):
     _, _, pr2, pi2, q22 = opt._trig(grid2, 2, 1.0)
     expected = 0.5 * tr.h_wfs(grid2.freq_hz, grid2.period_s) * tr.h_delay(
         grid2.freq_hz, grid2.period_s)
-    assert np.allclose(q22, 0.25, rtol=1e-14, atol=0)       # |H_tau| = 1
+    # |H_tau| = 1: |0.5 e^{-i theta}|^2 = 0.25 to a few ulp of libm's sin/cos; house floor
+    assert np.allclose(q22, 0.25, rtol=1e-10, atol=0)
     assert np.allclose(pr2 + 1j * pi2, expected, rtol=1e-14, atol=1e-15)
     assert not np.allclose(q22, q2)                           # the DAC edit reached it

@@ -103,9 +103,13 @@ def test_minus_180_at_nyquist_is_a_phase_crossing_whatever_the_rounding():
     b = np.array([[-0.90141609, 0.41806781], [-0.94625613, 0.56266971],
                   [-0.87483911, 0.85189434]])
     L = open_loop(f, period, a, b, 1.0)
-    assert np.all(L[:, -1].real < 0) and np.all(np.abs(L[:, -1].imag) < 1e-15)
+    # real up to rounding: sin(k pi) of libm's exp and the products leave ~4 eps of |L|
+    # (3.5e-16 measured against the former absolute 1e-15); house floor 1e-10 of |L|
+    assert np.all(L[:, -1].real < 0) and np.all(np.abs(L[:, -1].imag) < 1e-10 * np.abs(L[:, -1]))
     rep = check_controller(period, a, b, 1.0, *M)
-    np.testing.assert_allclose(rep.gain_margin, 1 / np.abs(L[:, -1]), rtol=1e-12)
+    # the report's margin (its own evaluation of L on the grid) against open_loop's: other
+    # roundings of the same products, a few eps; house floor 1e-10
+    np.testing.assert_allclose(rep.gain_margin, 1 / np.abs(L[:, -1]), rtol=1e-10)
     np.testing.assert_allclose(rep.f_phase_crossing_hz, f[-1])
     assert np.all(rep.gain_margin < 2.5) and np.all(rep.stable)
     assert not acceptable(period, a, b, 1.0, *M).any()

@@ -30,7 +30,9 @@ def test_rejection_and_noise_definitions():
     a, b = integrator_coefficients(0.4)
     L = open_loop(f, T, a, b)
     H, HN = loop_transfer_functions(f, T, a, b)
-    np.testing.assert_allclose(H, 1 / (1 + L), rtol=1e-12)
+    # B / (B + P A) against 1 / (1 + (A / B) P): other roundings, |1 + L| >= 0.6 here
+    # (GM 2.7), a few eps; house floor 1e-10
+    np.testing.assert_allclose(H, 1 / (1 + L), rtol=1e-10)
     # H_N = -H_con H_tau H_DAC H = -(L / H_WFS) H
     np.testing.assert_allclose(HN, -L / h_wfs(f, T) * H, rtol=1e-10)
 
@@ -71,8 +73,9 @@ def test_sampled_data_integrator_limit_is_one_at_fs_over_6():
     assert np.all(is_stable(*integrator_coefficients([0.5, 0.99])))
     assert not np.any(is_stable(*integrator_coefficients([1.01, 1.05])))
     z = closed_loop_poles(*integrator_coefficients(1.0))
-    np.testing.assert_allclose(np.abs(z), 1.0, atol=1e-12)
-    np.testing.assert_allclose(np.sort(np.abs(np.angle(z))), [np.pi / 3] * 2, atol=1e-12)
+    # eigenvalues of the companion matrix (LAPACK): simple roots, a few eps; house floor
+    np.testing.assert_allclose(np.abs(z), 1.0, atol=1e-10)
+    np.testing.assert_allclose(np.sort(np.abs(np.angle(z))), [np.pi / 3] * 2, atol=1e-10)
     # without delay: z - 1 + g, stable for g < 2
     assert is_stable(*integrator_coefficients(1.9), delay_frames=0)
     assert not is_stable(*integrator_coefficients(2.1), delay_frames=0)

@@ -28,9 +28,10 @@ def disk_modes(n=64, n_modes=5):
 
 
 def test_vega_photon_rate_from_table2():
-    # 1e8 ph/m2/s/nm x pi 7^2 m2 x 0.3 x 109 nm
-    assert photon_rate_ph_s(0.0) == pytest.approx(1e8 * np.pi * 49 * 0.3 * 109, rel=1e-12)
-    assert photon_rate_ph_s(5.0) == pytest.approx(photon_rate_ph_s(0.0) / 100, rel=1e-12)
+    # 1e8 ph/m2/s/nm x pi 7^2 m2 x 0.3 x 109 nm; the products in another order and
+    # numpy's 10 ** (-0.4 V) (SIMD or libm: an ulp or two): a few eps; house floor 1e-10
+    assert photon_rate_ph_s(0.0) == pytest.approx(1e8 * np.pi * 49 * 0.3 * 109, rel=1e-10)
+    assert photon_rate_ph_s(5.0) == pytest.approx(photon_rate_ph_s(0.0) / 100, rel=1e-10)
 
 
 def test_paper_zonal_sensitivity_statements():
@@ -42,7 +43,8 @@ def test_paper_zonal_sensitivity_statements():
     assert s10 == pytest.approx(1e-12, rel=0.15)
     t64 = (zonal_pixel_sensitivity_m(0.0, 64, 1.0) / 1e-12) ** 2   # sigma ~ t^-1/2
     assert 100 / 2.5 < t64 < 100
-    assert t64 / (s10 / 1e-12) ** 2 == pytest.approx((64 / 10) ** 2, rel=1e-12)
+    # the pixel counts' ratio through sqrt and powers: a few eps; house floor 1e-10
+    assert t64 / (s10 / 1e-12) ** 2 == pytest.approx((64 / 10) ** 2, rel=1e-10)
 
 
 def test_read_noise_ratio_at_v11_128px_10ms():
@@ -67,7 +69,8 @@ def test_ideal_sensor_beta_one_gives_one_over_nphotons_per_mode():
     level = modal_noise_psd([mag], T, prop, npx, wfs=wfs)
     var_rad2 = level * (1 / (2 * T)) / (wfs.central_wavelength_m / (2 * np.pi)) ** 2
     n_ph = photon_rate_ph_s(mag, wfs=wfs) * T
-    np.testing.assert_allclose(var_rad2, 1 / n_ph, rtol=1e-12)
+    # the noise PSD level integrated back, in rad^2: a few roundings; house floor 1e-10
+    np.testing.assert_allclose(var_rad2, 1 / n_ph, rtol=1e-10)
     # beta scales sigma linearly
     prop2 = ideal_noise_propagation(3, npx, 2.0)
     np.testing.assert_allclose(modal_noise_psd([mag], T, prop2, npx, wfs=wfs), 4 * level)

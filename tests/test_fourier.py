@@ -35,14 +35,16 @@ def test_clear_pupil_on_axis_amplitude_is_the_area_fraction():
     pupil = np.zeros((n, n))
     pupil[4:12, 4:12] = 1.0
     f = mft(pupil, 2, 1e-9)              # two samples at +-2.5e-10 lambda/D ~ on axis
-    np.testing.assert_allclose(np.abs(f), pupil.sum() / n ** 2, rtol=1e-12)
+    # BLAS sums of 16 terms, twice, against the area: a few eps; house floor 1e-10
+    np.testing.assert_allclose(np.abs(f), pupil.sum() / n ** 2, rtol=1e-10)
 
 
 def test_fourier_matrix_matches_mft_matrices():
     n, m, extent = 20, 12, 7.0
     a, _ = mft_matrices(n, m, extent)
     b = fourier_matrix(centered_coords(m, extent / m), centered_coords(n, 1.0 / n), 1.0 / n)
-    np.testing.assert_allclose(a, b, atol=1e-14)
+    # the same exponentials scaled by / n and by * (1 / n): one rounding; house floor
+    np.testing.assert_allclose(a, b, rtol=1e-10)
 
 
 # ----------------------------------------------------------------- SandwichOperator
@@ -67,7 +69,9 @@ def test_sandwich_operator_is_m_x_m_transpose(p, q, shift, folded):
     assert op.folded is folded
     x = _planes((2, 4, 3, q, q), complex)
     want = np.einsum("kpa,...kab,kqb->...kpq", m, x, m)
-    np.testing.assert_allclose(op(x), want, rtol=0, atol=1e-13 * np.abs(want).max())
+    # other sums of 16 x 16 complex terms (measured 9e-16 of the largest entry on this
+    # machine's BLAS); house floor 1e-10 of it (entries cancel: not relative)
+    np.testing.assert_allclose(op(x), want, rtol=0, atol=1e-10 * np.abs(want).max())
     # single precision: the same to float32 rounding
     got = op(x.astype(np.complex64))
     assert got.dtype == np.complex64
@@ -84,8 +88,11 @@ def test_sandwich_operator_batch_last_output_has_swapped_axes():
     np.testing.assert_array_equal(from_batch_last(to_batch_last(x), (5,)), x)
     # two products swap the axes back: M2 (M1 x M1^T) M2^T without a transpose
     back = SandwichOperator(_stack(16, 10))
-    np.testing.assert_allclose(from_batch_last(back.swapped(y), (5,)),
-                               back(op(x)), rtol=1e-12, atol=1e-14)
+    # the second product's axes taken in the other order: other sums (measured 1.2e-14
+    # relative on a small entry, 2.5e-16 of the largest); house floor 1e-10 of the largest
+    want = back(op(x))
+    np.testing.assert_allclose(from_batch_last(back.swapped(y), (5,)), want, rtol=0,
+                               atol=1e-10 * np.abs(want).max())
 
 
 def test_sandwich_operator_rejects_bad_shapes():

@@ -31,7 +31,7 @@ from yieldao.yields.photometry import (characterisation_band, count_rate_terms, 
                                        exozodi_factor, exposure_time_s, photon_color_factor,
                                        star_photon_flux)
 from yieldao.yields.population import draw_eec_population
-from yields_helpers import small_catalog
+from yields_helpers import assert_times_match, small_catalog
 
 
 def count_rates(**kw):
@@ -119,12 +119,14 @@ def test_leakage_counts_are_contrast_times_peak_times_area(model):
     b1 = count_rate_terms(raw_contrast=c, **kw).background
     b0 = count_rate_terms(raw_contrast=0.0, **kw).background
     k = a_m2 * band.bandwidth_m * 1e9 * p.optics_throughput * p.quantum_efficiency
-    np.testing.assert_allclose(b1 - b0, 2e7 * k * c * peak * area, rtol=1e-12)
+    # products in another order; the leakage is 99.9 % of b1 here, so the difference b1 - b0
+    # cancels nothing: a few eps; house floor 1e-10
+    np.testing.assert_allclose(b1 - b0, 2e7 * k * c * peak * area, rtol=1e-10)
     # not core throughput: the ratio to the planet-style C x T_core counts is far from 1
     assert np.all(np.abs((b1 - b0) / (2e7 * k * c * thr) - 1) > 0.3)
     # planet of eps = C: counts in the core over the leakage counts = T_core / (peak area)
     cp = count_rate_terms(raw_contrast=0.0, **{**kw, "flux_ratio": np.full(2, c)}).planet
-    np.testing.assert_allclose(cp / (b1 - b0), thr / (peak * area), rtol=1e-12)
+    np.testing.assert_allclose(cp / (b1 - b0), thr / (peak * area), rtol=1e-10)
     img, v = _local_image(m, [[9.0, 0.0]], (9.0, 0.0), half=1.0, q=8.0)
     disk = _disk(v, 0.7, 8)
     assert (img[0] * disk).sum() / 8.0 ** 2 == pytest.approx(thr[1], rel=0.03)
@@ -171,7 +173,7 @@ def test_sky_counts_of_a_uniform_source(model):
     omega = area[0] * band.lod_arcsec(p.telescope_diameter_m) ** 2
     expect = b * omega * 150.0 * sky[0] * band.bandwidth_m * 1e9 * p.optics_throughput \
         * p.quantum_efficiency
-    assert cb[0] == pytest.approx(expect, rel=1e-12)
+    assert cb[0] == pytest.approx(expect, rel=1e-10)   # products reordered: house floor
 
 
 # ----------------------------------------------------------------- (c) independent MC
@@ -257,8 +259,8 @@ def test_completeness_etc_is_the_public_etc_on_random_inputs():
     ref = exposure_time_s(terms.cr_p, terms.b0 + terms.leak * c, terms.nf * f * c, 7.0)
     ref = np.where(terms.usable, ref, np.inf)
     assert np.isinf(t).sum() > 100 and np.isfinite(t).sum() > 100
-    np.testing.assert_array_equal(np.isinf(t), np.isinf(ref))
-    np.testing.assert_allclose(t[np.isfinite(t)], ref[np.isfinite(ref)], rtol=1e-12)
+    # the kernel's exp against numpy's, amplified near the floor (yields_helpers)
+    assert_times_match(t, ref, terms.cr_p, terms.nf * f * c, 7.0)
 
 
 def test_planet_times_equal_public_etc_on_count_rates():
@@ -272,7 +274,7 @@ def test_planet_times_equal_public_etc_on_count_rates():
                + det.w * np.log(cmap.contrast_at(3.0, cmap.separation_lod))[det.i0 + 1])
     ref = exposure_time_s(det.cr_p, det.b0 + det.leak * c, det.nf * 0.5 * c, 7.0)
     ref = np.where(det.usable, ref, np.inf)
-    np.testing.assert_allclose(t_det, ref, rtol=1e-12)
+    assert_times_match(t_det, ref, det.cr_p, det.nf * 0.5 * c, 7.0)
 
 
 def test_band_terms_equal_count_rates_at_zero_and_unit_contrast():

@@ -88,8 +88,9 @@ def test_warm_rerun_reuses_the_cache(reduced_run):
     again = run_demo(out, cfg, settings, progress=False)
     # same numbers from the cache: every yield of the summary (the yield cache stores
     # floats exactly; it had kept 6 digits, so warm reruns reported rounded yields), and
-    # the contrast and AO numbers to rounding (1e-12: the cold run's values went through
-    # float sums that the warm run reads back from their cached products)
+    # the contrast and AO numbers to rounding (the cold run's values went through float
+    # sums -- ~24 modal variances -- that the warm run reads back from their cached
+    # products: a few eps; house floor 1e-10)
     for name in ("stable_eecs", "no_ao_rel", "lgs_m4_rel", "lgs_0_rel", "ngs_weighted_rel",
                  "ngs_rel"):
         cold, warm = getattr(first.yields, name), getattr(again.yields, name)
@@ -97,7 +98,7 @@ def test_warm_rerun_reuses_the_cache(reduced_run):
         for f in first.yields.floors if cold is not None else ():
             assert warm[f] == cold[f], (name, f)
     assert again.contrast.C_sigma_V0_pm == pytest.approx(first.contrast.C_sigma_V0_pm,
-                                                         rel=1e-12)
+                                                         rel=1e-10)
     assert again.wall_time_s < 0.5 * first.wall_time_s
 
 

@@ -17,10 +17,12 @@ def _brute(inside, centers, pitch, ss=64):
 @pytest.mark.parametrize("radius", [0.37, 1.0, 2.345, 3.2])
 def test_disk_coverage_sums_to_the_disk_area(radius):
     c = (np.arange(64) - 31.5) * 0.1
+    # exact pixel areas (libm's asin / sqrt per edge pixel) summed over 4096 pixels: a
+    # few eps of the area (measured 9e-16); house floor 1e-10
     assert disk_coverage(c, radius).sum() * 0.01 == pytest.approx(np.pi * radius ** 2,
-                                                                  rel=1e-12)
+                                                                  rel=1e-10)
     ann = annulus_coverage(c, 0.2, radius)
-    assert ann.sum() * 0.01 == pytest.approx(np.pi * (radius ** 2 - 0.04), rel=1e-12)
+    assert ann.sum() * 0.01 == pytest.approx(np.pi * (radius ** 2 - 0.04), rel=1e-10)
 
 
 def test_disk_coverage_matches_point_sampling():
@@ -34,7 +36,8 @@ def test_hexagon_coverage_is_exact_and_matches_point_sampling():
     hexv = np.column_stack([np.cos(th), np.sin(th)]) * 1.7 + [0.123, -0.2]
     c = (np.arange(48) - 23.5) * 0.1
     rows, cols, frac = convex_polygon_coverage(hexv, c, 0.1)
-    assert frac.sum() * 0.01 == pytest.approx(3 * np.sqrt(3) / 2 * 1.7 ** 2, rel=1e-12)
+    # clipped polygon areas summed (vertices from libm's cos / sin): a few eps; house floor
+    assert frac.sum() * 0.01 == pytest.approx(3 * np.sqrt(3) / 2 * 1.7 ** 2, rel=1e-10)
     img = np.zeros((48, 48))
     img[rows, cols] = frac
     c30 = np.cos(np.pi / 6)

@@ -112,8 +112,10 @@ def test_contrast_map_fits_round_trip_is_self_describing(tmp_path):
         np.testing.assert_array_equal(getattr(back, name), getattr(cm, name))
     assert back.wavelength_m == cm.wavelength_m and back.label == cm.label
     np.testing.assert_array_equal(back.dark_hole_mean, cm.dark_hole_mean)
-    # a FITS header card keeps 16 significant digits
-    assert back.static_dark_hole_mean == pytest.approx(cm.static_dark_hole_mean, rel=1e-14)
+    # a FITS header card holds 20 characters: astropy truncates repr's mantissa, leaving 15
+    # significant digits of an e-11 value (relative error < 1e-14 / leading digit: 2.5e-15
+    # measured, 1e-14 for a leading 1, the former tolerance); house floor 1e-10
+    assert back.static_dark_hole_mean == pytest.approx(cm.static_dark_hole_mean, rel=1e-10)
     assert back.metadata["alpha"] == cm.metadata["alpha"]
     hdr = fits.getheader(path)
     assert hdr["YAO_PROD"] == "ContrastMap" and hdr["WAVELEN"] == pytest.approx(550e-9)

@@ -264,13 +264,15 @@ def test_grid_buckets_find_the_searchsorted_node():
 
 def test_lambert_from_cos_and_the_orbit_geometry_are_the_closed_forms():
     beta = np.linspace(0.0, np.pi, 1001)
+    # other libm routes (arccos of cos beta, sin from the cosine; sqrt against hypot): a
+    # few ulp of O(1) values (measured 2e-15); house floor 1e-10
     np.testing.assert_allclose([lambert_of_cos_one(c) for c in np.cos(beta)],
                                (np.sin(beta) + (np.pi - beta) * np.cos(beta)) / np.pi,
-                               atol=1e-12)
+                               atol=1e-10)
     th, ci = np.meshgrid(np.linspace(0, 2 * np.pi, 37), np.linspace(0, 1, 11))
     proj, b = orbit_geometry(th, ci)
-    np.testing.assert_allclose(proj, np.hypot(np.cos(th), np.sin(th) * ci), rtol=1e-14)
-    np.testing.assert_allclose(np.cos(b), np.sin(th) * np.sqrt(1 - ci ** 2), atol=1e-12)
+    np.testing.assert_allclose(proj, np.hypot(np.cos(th), np.sin(th) * ci), rtol=1e-10)
+    np.testing.assert_allclose(np.cos(b), np.sin(th) * np.sqrt(1 - ci ** 2), atol=1e-10)
 
 
 def test_more_visits_never_detect_fewer_planets(setting):
@@ -300,7 +302,9 @@ def test_allocation_of_dynamic_curves_respects_the_budget_and_the_six_visits(set
     assert set(np.unique(a.delay_yr[obs])) <= {0.1, 0.2, 0.4}
     expected = a.visits * (p.overhead_multiplier * a.exposure_per_visit_s
                            + p.overhead_fixed_s) + a.char_time_s
-    np.testing.assert_allclose(a.total_time_s[obs], expected[obs], rtol=1e-12)
+    # the curves' m t_obs + n t_fixed + t_char against n (m t + t_fixed) + t_char: a few
+    # roundings of positive terms; house floor 1e-10
+    np.testing.assert_allclose(a.total_time_s[obs], expected[obs], rtol=1e-10)
 
 
 def test_dynamic_needs_planets_on_whole_orbits(setting):

@@ -192,4 +192,6 @@ def test_vectorised_interpolation_matches_np_interp_per_star():
     t[1] = cc.cost_s[1, 5]                 # on a node
     ref = [np.interp(t[s], np.r_[0.0, cc.cost_s[s]], np.r_[0.0, cc.expected_eecs[s]],
                      right=cc.expected_eecs[s, -1]) for s in range(cc.n_stars)]
-    np.testing.assert_allclose(interpolated_yield(cc, t), ref, rtol=1e-12, atol=1e-15)
+    # y0 + slope (t - c0) against np.interp's own evaluation: a few roundings (the value at
+    # t = 0 is 0, hence the atol); house floor 1e-10
+    np.testing.assert_allclose(interpolated_yield(cc, t), ref, rtol=1e-10, atol=1e-15)

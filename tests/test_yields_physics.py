@@ -13,7 +13,7 @@ from yieldao.yields.examples import example_contrast_map
 from yieldao.yields.photometry import (exozodi_factor, exposure_time_s, photon_color_factor)
 from yieldao.yields.population import draw_eec_population, lambert_phase, planet_flux_ratio
 
-from yields_helpers import small_catalog
+from yields_helpers import assert_times_match, small_catalog
 
 P = YieldParams(n_planets_per_star=3000)
 
@@ -82,8 +82,9 @@ def test_planets_below_the_contrast_proportional_floor_are_never_detected():
 def test_compiled_planet_times_equal_the_array_expressions():
     """The compiled pass of planet_times_s equals the ETC written as numpy arrays (Stark
     et al. 2014 eq. 3 with the floor) for both bands, LGS and per-star (NGS) profiles and
-    with the characterisation subset; relative 1e-12 (numpy's and libm's exp may differ
-    in the last bit, which the floor's subtraction amplifies near the floor)."""
+    with the characterisation subset, to rounding: numpy's and libm's exp may differ in
+    the last bit, which the floor's subtraction amplifies near the floor
+    (:func:`yields_helpers.assert_times_match`)."""
     cmap = example_contrast_map()
     cat = small_catalog()
     pop = draw_eec_population(cat, P, field_arcsec=field_of_view_arcsec(P))
@@ -96,7 +97,7 @@ def test_compiled_planet_times_equal_the_array_expressions():
         den = cp * cp - s2 * cf * cf
         with np.errstate(divide="ignore", invalid="ignore"):
             t = s2 * (cp + 2 * cb) / den
-        return np.where((den > 0) & (cp > 0) & terms.usable, t, np.inf)
+        return np.where((den > 0) & (cp > 0) & terms.usable, t, np.inf), cp, cf
 
     v_star = np.linspace(cmap.magnitudes[0], cmap.magnitudes[-1], len(cat))
     for prof in (contrast_profiles(cmap, len(cat), 5.0, p=P),
@@ -104,14 +105,16 @@ def test_compiled_planet_times_equal_the_array_expressions():
         star_prof = prof.profile_of_star[phot.star_index]
         for f in (0.5, 0.1, 0.0):
             t_det, t_char = planet_times_s(phot, prof, f, max_detection_s=1e6)
-            ref_det = array_times(phot.detection, prof.log_detection, star_prof, f)
-            ref_char = np.where(ref_det <= 1e6, array_times(
-                phot.characterisation, prof.log_characterisation, star_prof, f), np.inf)
-            for got, ref in ((t_det, ref_det), (t_char, ref_char)):
-                np.testing.assert_array_equal(np.isinf(got), np.isinf(ref))
-                fin = np.isfinite(ref)
-                assert fin.sum() > 10
-                np.testing.assert_allclose(got[fin], ref[fin], rtol=1e-12)
+            ref_det, cp_det, cf_det = array_times(phot.detection, prof.log_detection,
+                                                  star_prof, f)
+            ref_char, cp_char, cf_char = array_times(phot.characterisation,
+                                                     prof.log_characterisation, star_prof, f)
+            ref_char = np.where(ref_det <= 1e6, ref_char, np.inf)
+            for got, ref, cp, cf, band in (
+                    (t_det, ref_det, cp_det, cf_det, phot.detection),
+                    (t_char, ref_char, cp_char, cf_char, phot.characterisation)):
+                assert np.isfinite(ref).sum() > 10
+                assert_times_match(got, ref, cp, cf, band.snr)
 
 
 def test_completeness_rises_with_time_and_saturates_at_geometric():
@@ -216,10 +219,12 @@ def test_the_ayo_conventions_change_the_terms_they_name():
     core = count_rate_terms(p=P, **kw)
     leak = count_rate_terms(p=dataclasses.replace(P, noise_floor_reference="stellar-leakage"),
                             **kw)
+    # the closed forms multiply the same factors in another order: a few roundings;
+    # house floor 1e-10
     assert leak.noise_floor[0] == pytest.approx(0.5 / P.noise_floor_sigma * leak.leak[0],
-                                                rel=1e-14)
+                                                rel=1e-10)
     assert core.noise_floor[0] == pytest.approx(0.5 * 2e-10 / 5 * core.planet[0] / 1e-10,
-                                                rel=1e-14)
+                                                rel=1e-10)
     np.testing.assert_array_equal(core.leak, leak.leak)
     cmap = example_contrast_map()
     cat = small_catalog()

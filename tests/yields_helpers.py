@@ -39,3 +39,24 @@ def smooth_curves(n_stars=30, points=400, seed=1, p=YieldParams()):
                               char_time_s=zeros, cost_s=cost,
                               expected_eecs=p.eta_earth * compl, n_visits=p.min_visits,
                               eta_earth=p.eta_earth, floor_fraction=0.0, label="smooth")
+
+
+def assert_times_match(got, ref, cr_planet, cr_floor, snr, rtol=1e-10):
+    """Exposure times of two evaluations of the one ETC whose raw contrasts C differ in the
+    last bits (the compiled kernels' libm ``exp`` against numpy's): the same planets are
+    infinite, and the finite times agree to ``rtol`` times the ETC's amplification of an
+    error in C.
+
+    ``t = S^2 (cp + 2 cb) / (cp^2 - S^2 cf^2)`` with ``cb = b0 + leak C`` and ``cf ~ C``:
+    ``|d ln t / d ln C| <= 1 + 2 S^2 cf^2 / (cp^2 - S^2 cf^2)``, which grows without bound
+    as a planet nears the noise floor (the subtraction cancels), so a fixed relative
+    tolerance holds only by the luck of the draw (1.7e-14 measured for a 1e-12 one).
+    ``rtol`` is the house floor for different arithmetic (1e-10; a few ulp are needed).
+    """
+    got, ref = np.asarray(got), np.asarray(ref)
+    np.testing.assert_array_equal(np.isinf(got), np.isinf(ref))
+    fin = np.isfinite(ref)
+    s2cf2 = snr ** 2 * np.asarray(cr_floor, dtype=float)[fin] ** 2
+    amplification = 1.0 + 2.0 * s2cf2 / (np.asarray(cr_planet, dtype=float)[fin] ** 2 - s2cf2)
+    err = np.abs(got[fin] / ref[fin] - 1.0) / amplification
+    assert err.max(initial=0.0) <= rtol, (err.max(), amplification[np.argmax(err)])

@@ -47,7 +47,9 @@ def test_open_loop_contrast_is_static_plus_variance_weighted_sensitivities():
     de2_dh = np.mean(np.abs(sens.de_per_m) ** 2, axis=1)[:, sens.dark_hole].mean(axis=1)
     static = np.mean(np.abs(sens.e0) ** 2, axis=0)[sens.dark_hole].mean()
     expected = static + np.sum(ol[:4] * de2_dh)
-    np.testing.assert_allclose(cmap.dark_hole_mean, expected, rtol=1e-12)
+    # per-pixel maps then their mean, against the mean of each mode's map then the sum:
+    # ~300 positive terms in another order (<= 300 eps); house floor 1e-10
+    np.testing.assert_allclose(cmap.dark_hole_mean, expected, rtol=1e-10)
     assert cmap.static_dark_hole_mean == pytest.approx(static, rel=1e-12)
     np.testing.assert_allclose(cmap.dynamic_contrast, cmap.raw_contrast - cmap.static_contrast)
 
@@ -210,7 +212,9 @@ def test_yield_input_package_export(small_maps, tmp_path, shared_cache):
     c = sky.shape[0] // 2
     on_axis = pix[c:] <= sens.separation_lod[-1]
     expected = np.interp(pix[c:][on_axis], sens.separation_lod, sens.sky_throughput)
-    np.testing.assert_allclose(sky[c, c:][on_axis], expected, rtol=1e-12)
+    # the radii rebuilt from the header (PIXSCALE, XCENTER), not the model's own grid:
+    # other products of the same numbers (equal here); house floor 1e-10
+    np.testing.assert_allclose(sky[c, c:][on_axis], expected, rtol=1e-10)
     # low behind the occulting mask (there: the light of an on-axis source that the Lyot
     # stop passes, landing outside the exported grid), transmitting away from it
     assert sky[c, c] < 0.2 * sky.max()

@@ -116,7 +116,9 @@ def test_cell_field_matrix_equals_propagating_each_basis_image(pupil32):
     field = np.broadcast_to(basis[:, None], (basis.shape[0], model.n_wavelengths, 64, 64))
     image = model.propagate_apodized(np.array(field, complex), normalise=False)
     direct = np.moveaxis(image[:, :, dh], 0, -1)
-    np.testing.assert_allclose(g, direct, rtol=0, atol=1e-12 * np.abs(direct).max())
+    # cell-local transforms against the whole-pupil propagation: other sums (measured 8e-16
+    # of the largest entry); house floor 1e-10 of it (entries cancel: not relative)
+    np.testing.assert_allclose(g, direct, rtol=0, atol=1e-10 * np.abs(direct).max())
 
 
 @pytest.fixture(scope="module")

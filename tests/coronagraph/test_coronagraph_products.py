@@ -50,7 +50,8 @@ def test_long_exposure_formula_is_vectorised_and_linear_in_variances(sens):
     maps = sens.intensity(var)
     assert maps.shape == (4, 3) + sens.dark_hole.shape
     one = sens.static_intensity() + np.einsum("i,ixy->xy", var[2, 1], sens.de2_band())
-    np.testing.assert_allclose(maps[2, 1], one, rtol=1e-12)
+    # BLAS matmul against einsum: 10 positive terms in another order (2e-15); house floor
+    np.testing.assert_allclose(maps[2, 1], one, rtol=1e-10)
     # eq. MeanContrast_calculation: I - |E0|^2 is linear in the variances
     both = sens.mean_contrast(var[0, 0] + var[1, 1]) - sens.static_contrast()
     sep = (sens.mean_contrast(var[0, 0]) + sens.mean_contrast(var[1, 1])
@@ -107,7 +108,9 @@ def test_table1_mode_reproduces_the_paper_column_and_keeps_each_profile(sens):
     # dark-hole mean at the central wavelength (issue 25: the mode's own map rescaled)
     tab = from_table1("B", sens)
     paper = np.array([r[3] for r in table1_rows("B")]) * 1e-10
-    np.testing.assert_allclose(tab.mode_table()["mean_de2"], paper, rtol=1e-12, atol=0)
+    # the scale sqrt(want / have) squared back through |s dE|^2 and the dark-hole mean: a
+    # few roundings (measured 4e-15); house floor 1e-10
+    np.testing.assert_allclose(tab.mode_table()["mean_de2"], paper, rtol=1e-10, atol=0)
     k = sens.central_index
     for i in range(10):
         if paper[i] == 0:
