@@ -286,14 +286,20 @@ def test_unreachable_scheduler_fails_fast(tmp_path, capsys):
     ["modes", "--series", "A"], ["contrast", "--series", "A"],
     ["yield", "--contrast", "x.fits"], ["demo"],
     ["coronagraph", "--series", "A"], ["ao", "--series", "A"]])
-def test_output_folder_that_is_a_file_is_refused_first(tmp_path, capsys, command):
+def test_output_folder_that_is_a_file_is_refused_first(tmp_path, capsys, monkeypatch,
+                                                       command):
+    # refused before any work: every command's work is a trap (it was a clock, < 5 s,
+    # which a loaded machine can miss while starting the demo's pool server)
+    from yieldao.cli import _stage_modules
+    started = []
+    for mod in _stage_modules():
+        monkeypatch.setattr(mod, "run", lambda *a, **k: started.append(a) or 0)
     blocker = tmp_path / "file"
     blocker.write_text("I am a file")
     for out in (blocker, blocker / "sub"):
-        t0 = time.perf_counter()
         rc, _, err = run_cli(capsys, *command, "--out", out)
         assert_one_line_error(rc, err, "--out", "is a file")
-        assert time.perf_counter() - t0 < 5        # refused before any work
+        assert started == []
     assert blocker.read_text() == "I am a file"
 
 

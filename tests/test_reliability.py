@@ -4,6 +4,7 @@ import os
 import signal
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from astropy.io import fits
 
 import yieldao.pipeline.commands.contrast as contrast_cmd
 import yieldao.pipeline.commands.wavefront as modes_cmd
+import yieldao.pipeline.commands.yields as yields_cmd
 from yieldao.cli import main
 from yieldao.contrast.fits_io import to_fits
 from yieldao.yields.catalog import default_catalog_path, load_catalog
@@ -144,12 +146,19 @@ def test_non_ascii_paths_and_names_work(tmp_path, capsys):
 ])
 def test_bad_values_are_refused_at_start_naming_the_key(tmp_path, capsys, monkeypatch, argv,
                                                          needle):
+    # the first piece of work of each command is replaced by a trap (it was a clock, < 5 s:
+    # on a loaded machine that is slow, not wrong, and it did not see a quick work step)
+    started = []
+
     def no_work(*a, **k):
+        started.append(a)
         raise AssertionError("work started before the input was validated")
     monkeypatch.setattr(contrast_cmd, "run_sweep", no_work)
-    t0 = time.perf_counter()
+    monkeypatch.setattr(modes_cmd, "get_series", no_work)
+    monkeypatch.setattr(yields_cmd, "from_fits", no_work)
+    monkeypatch.setattr(yields_cmd, "load_catalog", no_work)
     assert main(argv + ["--out", str(tmp_path / "o")]) == 2
-    assert time.perf_counter() - t0 < 5
+    assert started == []
     assert needle in capsys.readouterr().err
     assert _files(tmp_path / "o") == []
 
@@ -184,17 +193,60 @@ def test_a_failed_rerun_keeps_the_previous_output_set_whole(tmp_path, monkeypatc
     assert {p: (out / p).read_bytes() for p in _files(out)} == before
 
 
+#: ``yieldao`` with its PSD writer replaced by one that opens the atomic write, says so in
+#: the ready file (argv[1], renamed into place: never read half-written) and blocks until a
+#: signal ends it: the test signals a command that is certainly mid-run, mid-write.
+BLOCKED_IN_A_WRITE = textwrap.dedent("""
+    import os, sys, time
+    from pathlib import Path
+    import yieldao.pipeline.commands.wavefront as modes_cmd
+    from yieldao._io import atomic_path
+    from yieldao.cli import main
+
+    def blocked_write_psd_csv(psd, path):
+        with atomic_path(path) as tmp:
+            tmp.write_text("half a table")
+            Path(sys.argv[1] + ".tmp").write_text(str(tmp))
+            os.replace(sys.argv[1] + ".tmp", sys.argv[1])
+            while True:
+                time.sleep(0.1)
+
+    modes_cmd.write_psd_csv = blocked_write_psd_csv
+    sys.exit(main(sys.argv[2:]))
+""")
+
+
 def test_sigterm_ends_like_ctrl_c(tmp_path):
-    out = tmp_path / "o"
+    """SIGTERM in the middle of a write (no sleep guess: the command says when it is
+    there) ends like Ctrl-C: exit 143, one line, the staging folder and the ``.part`` file
+    removed. (It slept 8 s and assumed the command was still running: on a fast machine
+    it had finished, exit 0.)"""
+    out, ready = tmp_path / "o", tmp_path / "ready"
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
-    proc = subprocess.Popen([sys.executable, "-m", "yieldao.cli", "modes", "--series", "C",
+    proc = subprocess.Popen([sys.executable, "-c", BLOCKED_IN_A_WRITE, str(ready), "modes",
+                             "--series", "C", "--set", "series.n_frames=200",
+                             "--set", "series.n_pixels=32", "--n-modes", "8",
                              "--out", str(out), "--no-progress"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(8.0)                                     # inside the series / PCA
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    try:
+        deadline = time.monotonic() + 300
+        while not ready.exists():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                proc.kill()
+                pytest.fail(f"the command never reached the PSD write (exit "
+                            f"{proc.wait()}): {proc.communicate()[1][-2000:]}")
+            time.sleep(0.02)
+        part = Path(ready.read_text())
+        assert part.is_file() and ".part" in part.name       # mid-write,
+        assert part.parent.name.startswith(".incomplete-")   # in the staging folder
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
     assert proc.returncode == 143, err
     assert "terminated" in err and "rerun the same command" in err
     assert "Traceback" not in err
-    left = [p.name for p in out.rglob("*")] if out.exists() else []
-    assert not [n for n in left if n.endswith(".part") or n.startswith(".incomplete")], left
+    left = [str(p.relative_to(out)) for p in out.rglob("*")] if out.exists() else []
+    assert not [n for n in left if ".part" in n or ".incomplete" in n], left
+    assert not part.exists() and not part.parent.exists()
