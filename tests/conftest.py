@@ -1,6 +1,31 @@
 """Session-wide fixtures: one content-keyed cache folder shared by the end-to-end tests
 (series PCA and coronagraph sensitivities are keyed by content, so sharing is safe and
-only saves time)."""
+only saves time).
+
+How the suite runs
+------------------
+``pytest`` (the CI command, ``.ci/run``; ``MPLBACKEND=Agg``) uses pyproject's addopts:
+two xdist workers (``-n 2 --dist loadgroup``, the groups below) and, with pytest-randomly
+installed (the ``test`` extra), a new random order on every run. The suite passes in
+each of the three modes:
+
+* two workers: ``pytest`` (about 6 min of wall time on 2 cores);
+* one process: ``pytest -n 0`` (about 9 min on one core);
+* a given random order: ``pytest -p randomly --randomly-seed=12345`` (the header line
+  "Using --randomly-seed=N" of every run gives its seed; ``--randomly-seed=last``
+  repeats the previous run's order); ``pytest -p no:randomly`` keeps the file order
+  (and the default ``random`` / ``numpy.random`` seeds). With or without xdist.
+
+pytest-randomly shuffles the modules, then the tests within each module (a module stays
+contiguous, so its module-scoped fixtures are built once); it reseeds ``random`` and
+``numpy.random`` before each test (the package and its tests draw from seeded
+``numpy.random.default_rng`` generators only). With ``-n 2`` every worker collects the
+same shuffled order, and ``--dist loadgroup`` sends each ``xdist_group`` to one worker
+in that order. So no test may rely on another's side effects: a test that changes a
+shared product (the ``reduced_demo`` folder, the ``shared_cache``) works on a copy, and
+global state (environment, working folder, module attributes) changes only through
+``monkeypatch``.
+"""
 from pathlib import Path
 
 import pytest

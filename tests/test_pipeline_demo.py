@@ -1,6 +1,7 @@
 """The main job end to end: a reduced run in CI, the full-size run marked slow."""
 import hashlib
 import json
+import shutil
 
 import pytest
 
@@ -82,10 +83,14 @@ def test_reduced_demo_follows_the_papers_pattern(reduced_run):
         assert y.stable_eecs[f] > 1.2 * v.stable_eecs[f]
 
 
-def test_warm_rerun_reuses_the_cache(reduced_run):
+def test_warm_rerun_reuses_the_cache(reduced_run, tmp_path):
     out, first = reduced_run
     cfg, settings = reduced_demo_inputs()
-    again = run_demo(out, cfg, settings, progress=False)
+    # the rerun goes to a copy of the folder: rerun in place, it rewrote the shared run's
+    # results.json (its own stage times), which the tests run after it (in a random
+    # order) compared with the cold run's numbers
+    warm = shutil.copytree(out, tmp_path / "demo")
+    again = run_demo(warm, cfg, settings, progress=False)
     # same numbers from the cache: every yield of the summary (the yield cache stores
     # floats exactly; it had kept 6 digits, so warm reruns reported rounded yields), and
     # the contrast and AO numbers to rounding (the cold run's values went through float
