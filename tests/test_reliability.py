@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from astropy.io import fits
 
 import yieldao.pipeline.commands.contrast as contrast_cmd
 import yieldao.pipeline.commands.wavefront as modes_cmd
+import yieldao.pipeline.commands.yields as yields_cmd
 from yieldao.cli import build_parser, main
 from yieldao.contrast.fits_io import to_fits
 from yieldao.yields.catalog import default_catalog_path, load_catalog
@@ -145,12 +147,19 @@ def test_non_ascii_paths_and_names_work(tmp_path, capsys):
 ])
 def test_bad_values_are_refused_at_start_naming_the_key(tmp_path, capsys, monkeypatch, argv,
                                                          needle):
+    # the first piece of work of each command is replaced by a trap (it was a clock, < 5 s:
+    # on a loaded machine that is slow, not wrong, and it did not see a quick work step)
+    started = []
+
     def no_work(*a, **k):
+        started.append(a)
         raise AssertionError("work started before the input was validated")
     monkeypatch.setattr(contrast_cmd, "run_sweep", no_work)
-    t0 = time.perf_counter()
+    monkeypatch.setattr(modes_cmd, "get_series", no_work)
+    monkeypatch.setattr(yields_cmd, "from_fits", no_work)
+    monkeypatch.setattr(yields_cmd, "load_catalog", no_work)
     assert main(argv + ["--out", str(tmp_path / "o")]) == 2
-    assert time.perf_counter() - t0 < 5
+    assert started == []
     assert needle in capsys.readouterr().err
     assert _files(tmp_path / "o") == []
 
@@ -333,62 +342,6 @@ def test_a_service_that_is_not_a_scheduler_is_refused_before_any_work(
     assert _files(tmp_path / "o") == []
 
 
-def _killed_inside(tmp_path, body: str) -> None:
-    """Run ``body`` (Python, with ``ready``: a path to touch when inside the write) in a
-    subprocess and SIGKILL it there: what a killed run leaves, made by the real code."""
-    ready = tmp_path / "ready"
-    code = ("import pathlib, time, sys\n"
-            f"ready = pathlib.Path({str(ready)!r})\n" + body)
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while not ready.exists():
-        assert proc.poll() is None, proc.stderr.read()
-        assert time.monotonic() < deadline, "the subprocess never got inside the write"
-        time.sleep(0.05)
-    proc.kill()
-    proc.wait(30)
-    ready.unlink()
-
-
-def test_what_a_killed_run_leaves_is_swept_by_the_next(tmp_path, capsys):
-    """A run killed by SIGKILL left .incomplete-* staging folders and *.part.npz files
-    that later successful runs never removed. Made here by the real writers, killed
-    inside them; the next run into the folder removes them and says so, and leaves a
-    partial file of a live process (this one) and another host's alone."""
-    out = tmp_path / "o"
-    cube = _cube(tmp_path / "c.npy")
-    # a staged command killed while its outputs are in the staging folder
-    _killed_inside(tmp_path, (
-        "import yieldao.pipeline.commands.wavefront as w\n"
-        "from yieldao.cli import main\n"
-        "def hang(*a, **k):\n"
-        "    ready.touch(); time.sleep(600)\n"
-        "w.plot_psds = hang\n"
-        f"main(['modes', '--series', {str(cube)!r}, '--frame-rate', '400', '--n-modes',"
-        f" '4', '--out', {str(out)!r}, '--no-progress'])\n"))
-    # the product store killed inside an atomic write
-    _killed_inside(tmp_path, (
-        "from yieldao._io import atomic_path\n"
-        f"with atomic_path(pathlib.Path({str(out / 'cache' / 'x.npz')!r})) as tmp:\n"
-        "    tmp.write_bytes(b'half'); ready.touch(); time.sleep(600)\n"))
-    left = [p.name for p in out.rglob("*")]
-    assert any(n.startswith(".incomplete-") for n in left), left
-    assert any(".part" in n for n in left), left
-    from yieldao._io import _owner_tag
-    mine = out / "cache" / f".y.npz.{_owner_tag()}.abcd1234.part.npz"     # live: this pid
-    other = out / "cache" / ".y.npz.elsewhere-1.abcd1234.part.npz"         # another host
-    old = out / "cache" / ".z.npz.abcd1234.part.npz"                       # no owner, old
-    for p in (mine, other, old):
-        p.write_bytes(b"x")
-    os.utime(old, (time.time() - 2 * 86400,) * 2)
-    assert main(["modes", "--series", str(cube), "--frame-rate", "400", "--n-modes", "4",
-                 "--out", str(out), "--no-progress"]) == 0
-    assert "removed 3 partial file(s)" in capsys.readouterr().err
-    left = sorted(p.name for p in out.rglob("*") if p.name.startswith("."))
-    assert left == sorted([mine.name, other.name]), left
-
-
 # ----------------------------------------------------------------------------- faults
 def test_an_unexpected_exception_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
     def broken(*a, **k):
@@ -419,21 +372,119 @@ def test_a_failed_rerun_keeps_the_previous_output_set_whole(tmp_path, monkeypatc
     assert {p: (out / p).read_bytes() for p in _files(out)} == before
 
 
-def test_sigterm_ends_like_ctrl_c(tmp_path):
-    out = tmp_path / "o"
+#: ``yieldao`` with its PSD writer replaced by one that opens the atomic write, says so in
+#: the ready file (argv[1], renamed into place: never read half-written) and blocks until a
+#: signal ends it: the test signals a command that is certainly mid-run, mid-write.
+BLOCKED_IN_A_WRITE = textwrap.dedent("""
+    import os, sys, time
+    from pathlib import Path
+    import yieldao.pipeline.commands.wavefront as modes_cmd
+    from yieldao._io import atomic_path
+    from yieldao.cli import main
+
+    def blocked_write_psd_csv(psd, path):
+        with atomic_path(path) as tmp:
+            tmp.write_text("half a table")
+            Path(sys.argv[1] + ".tmp").write_text(str(tmp))
+            os.replace(sys.argv[1] + ".tmp", sys.argv[1])
+            while True:
+                time.sleep(0.1)
+
+    modes_cmd.write_psd_csv = blocked_write_psd_csv
+    sys.exit(main(sys.argv[2:]))
+""")
+
+
+def _inside_a_write(tmp_path, code: str, *argv: str):
+    """Start ``python -c code READY *argv`` and wait until it says, in the file READY
+    (renamed into place), that it is inside an atomic write: (the process, the partial
+    file it holds open). No sleep guess: the test signals a process that is certainly
+    mid-write."""
+    ready = tmp_path / "ready"
+    ready.unlink(missing_ok=True)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
-    proc = subprocess.Popen([sys.executable, "-m", "yieldao.cli", "modes", "--series", "C",
-                             "--out", str(out), "--no-progress"], env=env,
+    proc = subprocess.Popen([sys.executable, "-c", code, str(ready), *argv], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(8.0)                                     # inside the series / PCA
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    deadline = time.monotonic() + 300
+    while not ready.exists():
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail(f"the process never reached the write (exit {proc.wait()}): "
+                        f"{proc.communicate()[1][-2000:]}")
+        time.sleep(0.02)
+    part = Path(ready.read_text())
+    assert part.is_file() and ".part" in part.name       # mid-write
+    return proc, part
+
+
+def test_sigterm_ends_like_ctrl_c(tmp_path):
+    """SIGTERM in the middle of a write (no sleep guess: the command says when it is
+    there) ends like Ctrl-C: exit 143, one line, the staging folder and the ``.part`` file
+    removed. (It slept 8 s and assumed the command was still running: on a fast machine
+    it had finished, exit 0.)"""
+    out = tmp_path / "o"
+    proc, part = _inside_a_write(tmp_path, BLOCKED_IN_A_WRITE, "modes", "--series", "C",
+                                 "--set", "series.n_frames=200", "--set", "series.n_pixels=32",
+                                 "--n-modes", "8", "--out", str(out), "--no-progress")
+    try:
+        assert part.parent.name.startswith(".incomplete-")   # in the staging folder
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
     assert proc.returncode == 143, err
     assert "terminated" in err and "rerun the same command" in err
     assert "Traceback" not in err
-    left = [p.name for p in out.rglob("*")] if out.exists() else []
-    assert not [n for n in left if n.endswith(".part") or n.startswith(".incomplete")], left
+    left = [str(p.relative_to(out)) for p in out.rglob("*")] if out.exists() else []
+    assert not [n for n in left if ".part" in n or ".incomplete" in n], left
+    assert not part.exists() and not part.parent.exists()
 
+
+#: A product store's write that blocks inside its atomic write (argv[2]: the file).
+BLOCKED_IN_A_STORE_WRITE = textwrap.dedent("""
+    import os, sys, time
+    from pathlib import Path
+    from yieldao._io import atomic_path
+
+    with atomic_path(Path(sys.argv[2])) as tmp:
+        tmp.write_bytes(b"half an entry")
+        Path(sys.argv[1] + ".tmp").write_text(str(tmp))
+        os.replace(sys.argv[1] + ".tmp", sys.argv[1])
+        while True:
+            time.sleep(0.1)
+""")
+
+
+def test_what_a_killed_run_leaves_is_swept_by_the_next(tmp_path, capsys):
+    """A run killed by SIGKILL left .incomplete-* staging folders and *.part.npz files
+    that later successful runs never removed. Made here by the real writers, killed
+    inside them; the next run into the folder removes them and says so, and leaves a
+    partial file of a live process (this one) and another host's alone."""
+    out = tmp_path / "o"
+    cube = _cube(tmp_path / "c.npy")
+    argv = ["modes", "--series", str(cube), "--frame-rate", "400", "--n-modes", "4",
+            "--out", str(out), "--no-progress"]
+    for code, args in ((BLOCKED_IN_A_WRITE, argv),        # a staged command's output
+                       (BLOCKED_IN_A_STORE_WRITE, [str(out / "cache" / "x.npz")])):
+        proc, _ = _inside_a_write(tmp_path, code, *args)
+        proc.kill()
+        proc.communicate(timeout=30)
+    left = [p.name for p in out.rglob("*")]
+    assert any(n.startswith(".incomplete-") for n in left), left
+    assert any(".part" in n for n in left), left
+    from yieldao._io import _owner_tag
+    mine = out / "cache" / f".y.npz.{_owner_tag()}.abcd1234.part.npz"     # live: this pid
+    other = out / "cache" / ".y.npz.elsewhere-1.abcd1234.part.npz"         # another host
+    old = out / "cache" / ".z.npz.abcd1234.part.npz"                       # no owner, old
+    for p in (mine, other, old):
+        p.write_bytes(b"x")
+    os.utime(old, (time.time() - 2 * 86400,) * 2)
+    assert main(["modes", "--series", str(cube), "--frame-rate", "400", "--n-modes", "4",
+                 "--out", str(out), "--no-progress"]) == 0
+    assert "removed 3 partial file(s)" in capsys.readouterr().err
+    left = sorted(p.name for p in out.rglob("*") if p.name.startswith("."))
+    assert left == sorted([mine.name, other.name]), left
 
 # ----------------------------------------------------------------------------- user pupil files (issue 36)
 def _pupil_file(path, edit=None, n=64):
