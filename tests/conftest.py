@@ -9,19 +9,20 @@ two xdist workers (``-n 2 --dist loadgroup``, the groups below) and, with pytest
 installed (the ``test`` extra), a new random order on every run. The suite passes in
 each of the three modes:
 
-* two workers: ``pytest`` (about 6 min of wall time on 2 cores);
-* one process: ``pytest -n 0`` (about 9 min on one core);
+* two workers: ``pytest`` (3.5-4 min of wall time on 2 idle cores, measured);
+* one process: ``pytest -n 0`` (5 min; its Dask and pool tests still start workers);
 * a given random order: ``pytest -p randomly --randomly-seed=12345`` (the header line
   "Using --randomly-seed=N" of every run gives its seed; ``--randomly-seed=last``
   repeats the previous run's order); ``pytest -p no:randomly`` keeps the file order
-  (and the default ``random`` / ``numpy.random`` seeds). With or without xdist.
+  (and does not reseed). Each combines with ``-n 0``.
 
 pytest-randomly shuffles the modules, then the tests within each module (a module stays
 contiguous, so its module-scoped fixtures are built once); it reseeds ``random`` and
 ``numpy.random`` before each test (the package and its tests draw from seeded
 ``numpy.random.default_rng`` generators only). With ``-n 2`` every worker collects the
-same shuffled order, and ``--dist loadgroup`` sends each ``xdist_group`` to one worker
-in that order. So no test may rely on another's side effects: a test that changes a
+same shuffled order, and ``--dist loadgroup`` sends each ``xdist_group`` whole to one
+worker (the groups with the most tests first, xdist's default; each group's tests in
+the shuffled order). So no test may rely on another's side effects: a test that changes a
 shared product (the ``reduced_demo`` folder, the ``shared_cache``) works on a copy, and
 global state (environment, working folder, module attributes) changes only through
 ``monkeypatch``.
