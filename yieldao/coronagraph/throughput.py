@@ -20,9 +20,14 @@ stage's photometry belongs to the contrast map it reads:
   stellar leakage in an aperture of Omega (lambda0/D)^2 is C x peak x Omega of the
   stellar energy -- not C x (A / D^2) x Omega, the peak of the bare telescope.
 
-Definition (paper silent; AYO habit): a point source at separation s along +x (angle in
-lambda0/D) is propagated through apodizer, occulting mask and Lyot stop; its image is
-sampled on a fine local grid centred on the source's geometric position. Then
+Definition (paper silent; the package's choice): a point source at separation s along +x
+(angle in lambda0/D) is propagated through apodizer, occulting mask and Lyot stop; its
+image is sampled on a fine local grid centred on the source's geometric position. (yippy,
+``compute_throughput_curve``, centres its aperture on the PSF's peak "to match AYO's
+behavior", and EXOSIMS' ``process_opticalsys_package`` on its centroid: near the mask,
+which pushes the peak outwards, they collect more -- 1.5 / 1.14 / 1.02x at 3.5 / 4 /
+4.5 lambda0/D for the default APLC, measured in ``tests/contrast/test_yip_export.py``.)
+Then
 
 * ``"aperture"``: core = disk of radius ``core_radius_lod`` (default 0.7 lambda0/D) around
   the geometric position; area = pi r^2;
