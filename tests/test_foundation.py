@@ -63,3 +63,14 @@ def test_cache_is_keyed_by_content_and_rejects_corrupt_files(tmp_path):
     atomic_write_bytes(path, b"not an npz")
     assert cache.get("thing", k1) is None
     assert not cache.has("thing", k1)
+
+
+def test_a_key_of_strings_is_their_content_not_their_addresses():
+    """An object array's bytes are pointers to its items: two arrays of the same strings
+    (a star catalogue's names) had different keys, and a key could even be reused by
+    other strings at the same addresses. The key now hashes what the items say."""
+    names = np.array(["HIP 1", "HIP 2"], dtype=object)
+    again = np.array(["HIP " + str(i) for i in (1, 2)], dtype=object)   # new objects
+    assert content_key(names) == content_key(again)
+    assert content_key(names) != content_key(np.array(["HIP 1", "HIP 3"], dtype=object))
+    assert content_key(names) != content_key(np.array(["HIP 1", "HIP 2"]))   # dtype kept

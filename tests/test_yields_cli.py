@@ -47,3 +47,29 @@ def test_cli_bad_inputs_exit_2_with_message(tmp_path, capsys):
                str(tmp_path / "cat.csv"), "--planets", "100", "--out", str(tmp_path / "o"),
                "--set", "yields.mission_time_yr=0.0001"])
     assert rc == 2 and "cannot pay for a single target" in capsys.readouterr().err
+
+
+def test_a_rerun_reads_the_yields_from_the_store_and_a_new_catalogue_does_not(
+        tmp_path, capsys, monkeypatch):
+    """Issue 37: ``yieldao yield`` kept no product store, so a rerun cost as much as the
+    first run. The results are kept in OUT/cache by the content of every input; a rerun
+    computes nothing and prints the same table, and a catalogue with other rows (same
+    file name) recomputes."""
+    import yieldao.pipeline.stages.yields as stage
+    n = _inputs(tmp_path)
+    argv = ["yield", "--contrast", str(tmp_path / "ao.fits"), "--scenario", "stable,lgs",
+            "--catalog", str(tmp_path / "cat.csv"), "--planets", "100", "--no-progress",
+            "--out", str(tmp_path / "out"), "--set", "yields.mission_time_yr=0.2"]
+    assert main(argv) == 0
+    first = capsys.readouterr().out
+    cold = (tmp_path / "out" / "summary.csv").read_bytes()
+    calls = []
+    real = stage.prepare
+    monkeypatch.setattr(stage, "prepare", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert main(argv) == 0
+    assert calls == [] and capsys.readouterr().out == first
+    assert (tmp_path / "out" / "summary.csv").read_bytes() == cold
+    cat = pd.read_csv(tmp_path / "cat.csv")
+    cat.iloc[: n // 2].to_csv(tmp_path / "cat.csv", index=False)
+    assert main(argv) == 0
+    assert calls == [1] and capsys.readouterr().out != first

@@ -282,3 +282,33 @@ def test_dynamic_scenarios_and_their_regression_values(dyn_setup, results):
               ("stable", 0.1): 15.3578, ("no-ao", 0.1): 10.5646}
     for (name, f), value in pinned.items():
         assert _get(res, name, f).yield_eecs == pytest.approx(value, rel=1e-4)
+
+
+def test_a_thread_pool_gives_the_same_results(setup):
+    """run_scenarios evaluates its optimisations through ``mapper``: each is the same pure
+    computation whichever thread runs it, so the results are identical bit for bit."""
+    from concurrent.futures import ThreadPoolExecutor
+    scen = ("stable", "lgs", "no-ao", "ngs-weighted", "ngs")
+    serial = summary_table(run_scenarios(setup, (0.5, 0.1), scen, lgs_magnitudes=MAGS))
+    with ThreadPoolExecutor(2) as pool:
+        threaded = summary_table(run_scenarios(setup, (0.5, 0.1), scen, lgs_magnitudes=MAGS,
+                                               mapper=pool.map))
+    assert serial.equals(threaded)
+
+
+def test_the_monte_carlo_error_is_the_spread_over_population_seeds(nearby):
+    """The reported Monte-Carlo error (binomial, at the allocation) against the standard
+    deviation of the stable yield over 24 independent populations (its own draws; the
+    allocation re-optimised each time). Measured ratio 0.92 over 16 seeds; the sample
+    standard deviation of 24 draws is within +-15 % (1 sigma) of the truth, so
+    0.6-1.45 is a 3-sigma band."""
+    cat = nearby.subset(nearby.distance_pc < 8.0, "d < 8 pc")
+    ys, errs = [], []
+    for seed in range(24):
+        p = dataclasses.replace(P, n_planets_per_star=100, seed=seed)
+        r = run_scenarios(prepare(example_contrast_map(), catalog=cat, params=p,
+                                  floor_fractions=(0.1,)), (0.1,), ("stable",))[0]
+        ys.append(r.yield_eecs)
+        errs.append(r.mc_error_eecs)
+    assert 0.6 < np.std(ys, ddof=1) / np.mean(errs) < 1.45
+    assert np.all(np.asarray(errs) > 0)

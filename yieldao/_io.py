@@ -201,7 +201,11 @@ def _canonical(obj):
     if isinstance(obj, (list, tuple)):
         return [_canonical(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return {"__array__": hashlib.sha256(np.ascontiguousarray(obj).tobytes()).hexdigest(),
+        if obj.dtype == object:     # its bytes are pointers: hash what the items say
+            data = json.dumps([str(v) for v in obj.ravel().tolist()]).encode()
+        else:
+            data = np.ascontiguousarray(obj).tobytes()
+        return {"__array__": hashlib.sha256(data).hexdigest(),
                 "dtype": str(obj.dtype), "shape": list(obj.shape)}
     if isinstance(obj, (np.floating, np.integer)):
         return obj.item()

@@ -476,7 +476,11 @@ class YieldParams:
     noise_floor_fractions: tuple = (0.5, 0.1)
     zodi_mag_arcsec2: float = 23.0
     exozodi_zodis: float = 3.0
-    n_planets_per_star: int = 10_000
+    #: Monte-Carlo EECs drawn per star: 1000, the demo's, the stability study's and the
+    #: command line's (the yield's Monte-Carlo error, ``mc_error_eecs``, is ~0.1 % of the
+    #: demo's stable yield at this size, and the demo's 32.32 EECs of LUVOIR-B are 32.50
+    #: at 10^4); 10^4, the paper's AYO size, with ``--planets 10000`` / ``demo --full``.
+    n_planets_per_star: int = 1_000
     telescope_diameter_m: float = LUVOIR_A_DIAMETER_M
     iwa_lod: float = DARK_HOLE_IWA_LOD
     owa_lod: float = DARK_HOLE_OWA_LOD

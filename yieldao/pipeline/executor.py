@@ -4,6 +4,8 @@ futures (:class:`Joined`) and the one table writer (:func:`write_table`)."""
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
+import os
 import time
 from pathlib import Path
 
@@ -13,7 +15,7 @@ from tqdm.auto import tqdm
 from .._io import atomic_path
 from .._pool import process_pool, resolve_scheduler
 
-__all__ = ["Jobs", "StageClock", "Joined", "write_table"]
+__all__ = ["Jobs", "StageClock", "Joined", "write_table", "thread_map"]
 
 
 class Jobs:
@@ -74,6 +76,20 @@ class Joined:
         parts = [f.result() for f in self.futures]
         return (pd.concat([p[0] for p in parts], ignore_index=True),
                 pd.concat([p[1] for p in parts], ignore_index=True))
+
+
+@contextlib.contextmanager
+def thread_map(n_workers: int | None = None):
+    """A ``map`` over ``n_workers`` threads (default: the machine's cores), for work whose
+    compiled kernels release the GIL (the yield scenarios' completeness curves,
+    :func:`yieldao.yields.scenarios.run_scenarios`): no pickling, the inputs shared. One
+    worker is the builtin ``map``."""
+    n = int(n_workers or os.cpu_count() or 1)
+    if n <= 1:
+        yield map
+        return
+    with cf.ThreadPoolExecutor(n) as pool:
+        yield pool.map
 
 
 def write_table(df: pd.DataFrame, path: Path):

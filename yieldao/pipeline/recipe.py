@@ -11,7 +11,7 @@ import numpy as np
 
 from .._pool import DEFAULT_SCHEDULER
 from ..ao.rates import NOISE_MODELS
-from ..defaults import STABILITY_SCALES, TELESCOPE_PRESETS, Config
+from ..defaults import STABILITY_SCALES, TELESCOPE_PRESETS, Config, YieldParams
 from ..errors import InputError
 from .scenario import (ContrastScenario, PAPER_RATES_HZ, WFS_NPIX, figure12_scenarios,
                        figure13_scenarios)
@@ -25,9 +25,9 @@ __all__ = ["DemoSettings", "SERIES", "demo_magnitudes", "contrast_scenarios", "C
 class DemoSettings:
     """Sizes of the demo run (defaults: reduced for a run of ~2 minutes on 2 cores)."""
 
-    #: EECs per star (1000: the dynamic completeness costs ~2 s per scenario at this
-    #: size; the full run and the package default use 10,000)
-    n_planets_per_star: int = 1000
+    #: EECs per star: the package default (``yields.n_planets_per_star``, 1000: the
+    #: dynamic completeness costs ~1-2 s per scenario at this size); the full run 10,000
+    n_planets_per_star: int = YieldParams.n_planets_per_star
     yield_magnitude_step: float = 1.0
     npix_sweep: tuple = (8, 16, 32, 64, 128)
     seed: int = 0

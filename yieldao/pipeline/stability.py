@@ -132,7 +132,8 @@ def _check(telescopes, shapes, scales, floor):
 
 def run_stability(telescopes, shapes, scales, config: Config, out, *,
                   floor: float = STABILITY_FLOOR,
-                  n_planets_per_star: int = 1000, seed: int = 0, store: str | None = None,
+                  n_planets_per_star: int = YieldParams.n_planets_per_star, seed: int = 0,
+                  store: str | None = None,
                   scheduler=None, n_workers: int | None = None, progress: bool = True,
                   connect_timeout_s: float = 10.0) -> StabilityStudy:
     """Run the study (both halves on the sweep API; finished tasks under ``out``, the

@@ -37,6 +37,7 @@ from .revisits import (OrbitPhotometry, dynamic_completeness_curves, orbit_photo
                        orbit_times_s)
 
 __all__ = ["YieldSetup", "ScenarioResult", "prepare", "run_scenarios", "allocation_table",
+           "monte_carlo_error_eecs",
            "summary_table", "grid_convergence", "curves_for", "SCENARIOS"]
 
 SCENARIOS = ("stable", "lgs", "no-ao", "ngs-weighted", "ngs")
@@ -76,6 +77,9 @@ class ScenarioResult:
     gap_eecs: float
     allocation: Allocation | None = None
     note: str = ""
+    #: Monte-Carlo standard error of ``yield_eecs`` (:func:`monte_carlo_error_eecs`; NaN
+    #: without an allocation).
+    mc_error_eecs: float = float("nan")
 
 
 def _check_same_optics(a: ContrastMap, b: ContrastMap) -> None:
@@ -187,6 +191,16 @@ def _optimise(setup: YieldSetup, prof: ContrastProfiles, f: float, budget_s=None
     return allocate(cc, setup.params, budget_s=budget_s), cc
 
 
+def monte_carlo_error_eecs(alloc: Allocation, eta_earth: float, n_per_star: int) -> float:
+    """Monte-Carlo (binomial) standard error of an allocation's yield [EECs]: star s's
+    completeness c_s is the fraction of its ``n_per_star`` drawn EECs detected, so its
+    expected EECs eta c_s carry the variance eta^2 c_s (1 - c_s) / n_per_star, and the
+    stars' draws are independent. The error of the yield *at this allocation*; the
+    optimiser's choice among noisy curves adds a small upward bias it does not include."""
+    c = np.clip(np.asarray(alloc.completeness, float)[alloc.observed], 0.0, 1.0)
+    return float(eta_earth * np.sqrt(np.sum(c * (1.0 - c)) / max(int(n_per_star), 1)))
+
+
 def grid_convergence(setup: YieldSetup, prof: ContrastProfiles, f: float,
                      tolerance: float = 1e-3, max_doublings: int = 3, budget_s=None):
     """Discretisation error of the time grid: the LP bound certifies optimality only *on*
@@ -213,12 +227,15 @@ def grid_convergence(setup: YieldSetup, prof: ContrastProfiles, f: float,
     return out
 
 
-def _result(name, f, mag, alloc: Allocation, baseline: float) -> ScenarioResult:
+def _result(name, f, mag, alloc: Allocation, baseline: float, setup: YieldSetup
+            ) -> ScenarioResult:
     return ScenarioResult(scenario=name, floor_fraction=float(f), lgs_magnitude=float(mag),
                           yield_eecs=alloc.yield_eecs,
                           relative_yield=alloc.yield_eecs / baseline,
                           n_targets=alloc.n_targets, upper_bound_eecs=alloc.upper_bound_eecs,
-                          gap_eecs=alloc.gap_eecs, allocation=alloc)
+                          gap_eecs=alloc.gap_eecs, allocation=alloc,
+                          mc_error_eecs=monte_carlo_error_eecs(
+                              alloc, setup.params.eta_earth, setup.photometry.n_per_star))
 
 
 #: The sample the paper states for its NGS weighting (section 4.3): V -> number of stars.
@@ -234,13 +251,18 @@ def ngs_weights(v_mag: np.ndarray, grid: np.ndarray) -> np.ndarray:
 
 
 def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
-                  lgs_magnitudes=None, budget_s=None, progress=None) -> list:
+                  lgs_magnitudes=None, budget_s=None, progress=None, mapper=map) -> list:
     """Run the requested scenarios for every floor fraction; returns ScenarioResults.
 
     The stable baseline is always computed (relative yields need it). ``lgs_magnitudes``
     defaults to the map's magnitude grid. ``ngs-weighted`` weights the LGS yields at
     those magnitudes (run if ``lgs`` is not requested) by the baseline targets' V, each
     at the nearest of them.
+
+    Each optimisation (one per floor and contrast profile: the stable telescope, no AO,
+    each LGS magnitude, NGS) is independent and pure; ``mapper`` (default the builtin
+    ``map``) evaluates them, e.g. a thread pool's ``map`` (the completeness kernels
+    release the GIL). The results do not depend on it.
 
     Raises
     ------
@@ -264,40 +286,56 @@ def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
     n = len(setup.catalog)
     grid = cm.magnitudes
     mags = grid if lgs_magnitudes is None else np.asarray(lgs_magnitudes, dtype=float)
+    # the NGS weighting uses the LGS sweep's magnitudes (nearest of them), the map's grid
+    # unless lgs_magnitudes is given
+    wgrid = np.unique(mags)
+    v_all = setup.catalog.v_mag
+    if "no-ao" in scenarios:
+        nm = setup.no_ao_map
+        if not np.allclose(nm.raw_contrast, nm.raw_contrast[:1], rtol=1e-9):
+            raise InputError("the no-AO map's raw contrast must not depend on magnitude")
+    # every optimisation as (floor, kind, LGS magnitude or None, contrast profile)
+    jobs = []
+    for f in floors:
+        jobs.append((f, "stable", None, contrast_profiles(cm, n, static=True, p=p,
+                                                          label="stable")))
+        if "no-ao" in scenarios:
+            nm = setup.no_ao_map
+            jobs.append((f, "no-ao", None, contrast_profiles(nm, n, nm.magnitudes[0], p=p,
+                                                             label="no-ao")))
+        if "lgs" in scenarios or "ngs-weighted" in scenarios:
+            jobs += [(f, "lgs", float(m), contrast_profiles(cm, n, float(m), p=p))
+                     for m in wgrid]
+        if "ngs" in scenarios:
+            # Stars outside the map's magnitude grid take the nearest grid magnitude (for
+            # the faint end: the AO loop cannot do better than at the faintest node the
+            # contrast stage computed; reported in the note).
+            v = np.clip(v_all, grid[0], grid[-1])
+            jobs.append((f, "ngs", None, contrast_profiles(cm, n, v, p=p, label="ngs")))
+    allocs = list(mapper(lambda job: _optimise(setup, job[3], job[0], budget_s)[0], jobs))
+    done = {(f, kind, mag): a for (f, kind, mag, _), a in zip(jobs, allocs)}
     tick = progress or (lambda msg: None)
     out = []
     for f in floors:
-        stable, _ = _optimise(setup, contrast_profiles(cm, n, static=True, p=p,
-                                                       label="stable"), f, budget_s)
+        stable = done[(f, "stable", None)]
         base = stable.yield_eecs
         if not base > 0:
             raise InputError(f"the stable-telescope yield is zero at floor fraction {f:g}: "
                              "no target is detectable, relative yields are undefined "
                              "(check the contrast map and yields parameters)")
-        out.append(_result("stable", f, np.nan, stable, base))
+        out.append(_result("stable", f, np.nan, stable, base, setup))
         tick(f"floor {f:g}: stable {base:.2f} EECs")
         if "no-ao" in scenarios:
-            nm = setup.no_ao_map
-            prof = contrast_profiles(nm, n, nm.magnitudes[0], p=p, label="no-ao")
-            if not np.allclose(nm.raw_contrast, nm.raw_contrast[:1], rtol=1e-9):
-                raise InputError("the no-AO map's raw contrast must not depend on magnitude")
-            alloc, _ = _optimise(setup, prof, f, budget_s)
-            out.append(_result("no-ao", f, np.nan, alloc, base))
-        lgs = {}
-        # the NGS weighting uses the LGS sweep's magnitudes (nearest of them), the map's
-        # grid unless lgs_magnitudes is given
-        wgrid = np.unique(mags)
-        if "lgs" in scenarios or "ngs-weighted" in scenarios:
-            run_mags = wgrid
-            for m in run_mags:
-                alloc, _ = _optimise(setup, contrast_profiles(cm, n, float(m), p=p), f,
-                                     budget_s)
-                lgs[float(m)] = alloc
-                if "lgs" in scenarios and np.any(np.isclose(mags, m)):
-                    out.append(_result("lgs", f, m, alloc, base))
-            tick(f"floor {f:g}: LGS sweep over {len(run_mags)} magnitudes")
+            alloc = done[(f, "no-ao", None)]
+            out.append(_result("no-ao", f, np.nan, alloc, base, setup))
+        lgs = {mag: a for (ff, kind, mag), a in done.items() if ff == f and kind == "lgs"}
+        if "lgs" in scenarios:
+            out += [_result("lgs", f, m, lgs[m], base, setup) for m in wgrid
+                    if np.any(np.isclose(mags, m))]
+        if lgs:
+            tick(f"floor {f:g}: LGS sweep over {len(lgs)} magnitudes")
         if "ngs-weighted" in scenarios:
-            w = ngs_weights(setup.catalog.v_mag[stable.observed], wgrid)
+            w = ngs_weights(v_all[stable.observed], wgrid)
             rel = float(sum(w[i] * lgs[float(m)].yield_eecs for i, m in enumerate(wgrid))
                         / base)
             out.append(ScenarioResult(
@@ -313,17 +351,11 @@ def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
                 np.nan, None, note="LGS relative yields weighted by the paper's stated "
                                    "sample, ten V = 3 and ninety V = 5 stars (section 4.3)"))
         if "ngs" in scenarios:
-            # Stars outside the map's magnitude grid take the nearest grid magnitude
-            # (for the faint end: the AO loop cannot do better than at the faintest node
-            # the contrast stage computed; reported in the note).
-            v_all = setup.catalog.v_mag
-            v = np.clip(v_all, grid[0], grid[-1])
-            alloc, _ = _optimise(setup, contrast_profiles(cm, n, v, p=p, label="ngs"), f,
-                                 budget_s)
+            alloc = done[(f, "ngs", None)]
             n_faint = int(np.sum(v_all > grid[-1]))
             n_obs_faint = int(np.sum(alloc.observed & (v_all > grid[-1])))
             out.append(dataclasses.replace(
-                _result("ngs", f, np.nan, alloc, base),
+                _result("ngs", f, np.nan, alloc, base, setup),
                 note=f"{n_faint} stars fainter than V = {grid[-1]:g} evaluated at "
                      f"{grid[-1]:g} ({n_obs_faint} observed)"))
             tick(f"floor {f:g}: NGS {alloc.yield_eecs:.2f} EECs")
@@ -332,7 +364,7 @@ def run_scenarios(setup: YieldSetup, floor_fractions=None, scenarios=SCENARIOS,
 
 def summary_table(results):
     """pandas DataFrame: scenario, floor fraction, LGS magnitude, absolute and relative
-    yield, number of targets, LP upper bound and bound gap."""
+    yield, number of targets, LP upper bound and bound gap, Monte-Carlo error."""
     import pandas as pd
 
     return pd.DataFrame([{
@@ -340,6 +372,7 @@ def summary_table(results):
         "lgs_magnitude": r.lgs_magnitude, "yield_eecs": r.yield_eecs,
         "relative_yield": r.relative_yield, "n_targets": r.n_targets,
         "upper_bound_eecs": r.upper_bound_eecs, "bound_gap_eecs": r.gap_eecs,
+        "mc_error_eecs": r.mc_error_eecs,
         "n_restored": r.allocation.n_restored if r.allocation is not None else 0,
         "note": r.note}
         for r in results])

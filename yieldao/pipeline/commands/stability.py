@@ -18,7 +18,7 @@ from ..sweep import check_scheduler_reachable
 from .args import (add_progress_argument, add_scheduler_arguments, final_out, float_list,
                    positive_int, str_list, telescope_name)
 from ...defaults import (STABILITY_FLOOR, STABILITY_SCALES, STABILITY_SHAPES,
-                         TELESCOPE_PRESETS)
+                         TELESCOPE_PRESETS, YieldParams)
 from ...errors import InputError
 
 COMMAND = "stability"
@@ -49,7 +49,8 @@ def add_arguments(p) -> None:
                         "pm, C 11.4-342 pm)")
     p.add_argument("--floor", type=float, default=STABILITY_FLOOR,
                    help="noise floor as a fraction of the raw contrast (default 0.1)")
-    p.add_argument("--planets", type=positive_int, default=1000, metavar="N",
+    p.add_argument("--planets", type=positive_int, default=YieldParams.n_planets_per_star,
+                   metavar="N",
                    help="EECs drawn per star (default 1000, the demo's)")
     p.add_argument("--seed", type=int, default=0, help="seed of the synthetic series")
     add_scheduler_arguments(p, DEFAULT_SCHEDULER)

@@ -31,7 +31,9 @@ from ...coronagraph.throughput import pupil_collecting_area_m2
 from ...wavefront.pupil import make_pupil
 from ...yields.catalog import load_catalog
 from ...yields.plots import EmptyFigureWarning, plot_relative_yield, plot_targets
-from ...yields.scenarios import SCENARIOS, allocation_table, prepare, run_scenarios, summary_table
+from ...yields.scenarios import SCENARIOS
+from ..executor import thread_map
+from ..stages.yields import run_yields_cached
 
 COMMAND = "yield"
 #: The outputs appear together or not at all (``yieldao._io.staged_output``).
@@ -73,6 +75,11 @@ def add_arguments(parser) -> None:
                         help="accept yields.detection_bandwidth_fraction, collecting_area_m2 "
                              "or telescope_diameter_m that differ from the contrast map's "
                              "(default: error naming both values)")
+    parser.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                        help="threads for the scenarios' optimisations (default: all cores)")
+    parser.add_argument("--cache", metavar="DIR", default=None,
+                        help="product store of the yield runs (default OUT/cache): a rerun "
+                             "with the same inputs reads its results")
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
     add_telescope_argument(parser)
 
@@ -137,15 +144,14 @@ def run(args, config) -> int:
     cmap, no_ao = _maps(args, config, scenarios)
     catalog = load_catalog(args.catalog)
     print(catalog.summary())
-    setup = prepare(cmap, catalog=catalog, no_ao_map=no_ao, params=p, floor_fractions=floors)
     # progress lines go to stderr: stdout holds only the summary table
     tick = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr))
-    results = run_scenarios(setup, floors, scenarios, progress=tick)
+    cache = args.cache or str(final_out(args) / "cache")
+    with thread_map(args.workers) as mapper:
+        summary, allocs, dropped = run_yields_cached(
+            cmap, no_ao, p, floors, cmap.magnitudes, scenarios, cache, catalog=catalog,
+            mapper=mapper, progress=tick, with_dropped=True)
     out = Path(args.out)
-    summary = summary_table(results)
-    allocs = allocation_table(results, setup.catalog)
-    import pandas as pd
-    dropped = pd.DataFrame(setup.catalog.dropped, columns=["star", "reason"])
     for name, frame in (("summary.csv", summary), ("allocations.csv", allocs),
                         ("dropped_stars.csv", dropped)):
         with atomic_path(out / name) as tmp:
@@ -160,14 +166,17 @@ def run(args, config) -> int:
             print(f"note: {w.message}")
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    cols = ["scenario", "floor_fraction", "yield_eecs", "relative_yield", "n_targets",
-            "bound_gap_eecs"]
+    cols = ["scenario", "floor_fraction", "yield_eecs", "mc_error_eecs", "relative_yield",
+            "n_targets", "bound_gap_eecs"]
     print(f"survey model: {p.survey_model} completeness; exozodi at the "
           f"{p.exozodi_distance} distance, floor referenced to the {p.noise_floor_reference}, "
           f"counting {p.count_rule} EECs (yields.survey_model, exozodi_distance, "
           "noise_floor_reference, count_rule)")
     print(summary[summary["scenario"] != "lgs"][cols].to_string(index=False))
+    print(f"{p.n_planets_per_star} EECs drawn per star (--planets); mc_error_eecs: the "
+          "Monte-Carlo standard error of the yield")
     print(f"wrote {final_out(args)}/summary.csv, allocations.csv, dropped_stars.csv and "
           f"{len(figures)} figure{'s' * (len(figures) != 1)} "
-          f"({len(setup.catalog)} stars, {len(setup.catalog.dropped)} dropped)")
+          f"({len(catalog) - len(dropped) + len(catalog.dropped)} stars, {len(dropped)} "
+          "dropped)")
     return 0

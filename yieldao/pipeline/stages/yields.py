@@ -31,24 +31,36 @@ def _yield_grid(cmap, step):
     return cmap.magnitudes[np.isclose(k, np.round(k))]
 
 
-def _yield_tables(cmap, no_ao, params, floors, mags, scenarios) -> dict:
-    setup = prepare(cmap, no_ao_map=no_ao, params=params, floor_fractions=floors)
-    results = run_scenarios(setup, floors, scenarios, lgs_magnitudes=mags)
+def _yield_tables(cmap, no_ao, params, floors, mags, scenarios, catalog=None, mapper=map,
+                  progress=None) -> dict:
+    setup = prepare(cmap, catalog=catalog, no_ao_map=no_ao, params=params,
+                    floor_fractions=floors)
+    results = run_scenarios(setup, floors, scenarios, lgs_magnitudes=mags, mapper=mapper,
+                            progress=progress)
     return {"summary": summary_table(results),
-            "allocations": allocation_table(results, setup.catalog)}
+            "allocations": allocation_table(results, setup.catalog),
+            "dropped": pd.DataFrame(list(setup.catalog.dropped) or None,
+                                    columns=["star", "reason"])}
 
 
-def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str):
-    """(summary, allocation) tables of :func:`yieldao.yields.scenarios.run_scenarios`,
-    kept in the product store by the content of every input (NPZ, exact: a warm rerun
+def run_yields_cached(cmap, no_ao, params, floors, mags, scenarios, cache: str, *,
+                      catalog=None, mapper=map, progress=None, with_dropped: bool = False):
+    """(summary, allocation) tables of :func:`yieldao.yields.scenarios.run_scenarios`
+    (and the dropped stars' table with ``with_dropped``), kept in the product store by
+    the content of every input -- the maps, the parameters, the floors, magnitudes and
+    scenarios, and the catalogue (None: the packaged one) -- (NPZ, exact: a warm rerun
     reports the cold run's numbers bit for bit; the tables the demo writes for people
-    keep 6 digits)."""
+    keep 6 digits). ``mapper`` and ``progress`` say how it runs, not what
+    (:func:`~yieldao.yields.scenarios.run_scenarios`)."""
     got = cached(cache, "yields", _yield_tables, cmap, no_ao, params, tuple(floors),
-                 np.asarray(mags, float), tuple(scenarios),
-                 key_parts=(map_to_arrays(cmap), map_to_arrays(no_ao), params, tuple(floors),
-                            np.asarray(mags, float), tuple(scenarios)),
+                 np.asarray(mags, float), tuple(scenarios), catalog=catalog, mapper=mapper,
+                 progress=progress,
+                 key_parts=(map_to_arrays(cmap), None if no_ao is None else map_to_arrays(no_ao),
+                            params, tuple(floors), np.asarray(mags, float), tuple(scenarios),
+                            catalog),
                  to_arrays=frames_to_arrays, from_arrays=frames_from_arrays)
-    return got["summary"], got["allocations"]
+    tables = got["summary"], got["allocations"]
+    return (*tables, got["dropped"]) if with_dropped else tables
 
 
 def margins_option(cfg: Config, s: DemoSettings, mags: tuple, c_open, params, floors,
